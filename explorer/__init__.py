@@ -1,0 +1,1 @@
+"""The viser browser explorer (a thin layer over :mod:`solver`). Lands with issue 5."""

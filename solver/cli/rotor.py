@@ -1,0 +1,592 @@
+"""``ssv model``, ``ssv modes``, ``ssv campbell``, ``ssv unbalance``, ``ssv static``,
+``ssv frf``, ``ssv calibration``: the thrust-free rotor analyses (SPEC §1, §2, §5)."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from tqdm import tqdm
+
+from solver.cli.common import (
+    add_model_arg,
+    add_output_args,
+    emit_json,
+    format_table,
+    model_path,
+    plot_dir,
+)
+from solver.model.rotor import RPM, load_rotor
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("model", help="model summary and element-length check (SPEC §2)")
+    add_model_arg(p)
+    add_output_args(p)
+    p.set_defaults(func=cmd_model)
+
+    p = sub.add_parser("modes", help="damped complex modes at a speed")
+    add_model_arg(p)
+    add_output_args(p)
+    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    p.add_argument("--n-modes", type=int, default=12, help="number of modes (default 12)")
+    p.add_argument("--fmax-hz", type=float, default=None, help="only modes below this frequency")
+    p.add_argument("--shapes", action="store_true", help="include mode shapes in --json output")
+    p.add_argument(
+        "--normalize",
+        choices=["max", "per-direction"],
+        default="max",
+        help="shape normalisation for --shapes and plots (SPEC §5)",
+    )
+    _add_coupled_args(p)
+    p.set_defaults(func=cmd_modes)
+
+    p = sub.add_parser("campbell", help="Campbell diagram over a speed range (MAC tracking)")
+    add_model_arg(p)
+    add_output_args(p)
+    p.add_argument("--rpm-min", type=float, default=0.0)
+    p.add_argument("--rpm-max", type=float, default=4800.0)
+    p.add_argument("--n-speeds", type=int, default=50)
+    p.add_argument("--n-modes", type=int, default=12)
+    p.set_defaults(func=cmd_campbell)
+
+    p = sub.add_parser(
+        "unbalance", help="unbalance response versus speed; orbits and shape at a speed"
+    )
+    add_model_arg(p)
+    add_output_args(p)
+    p.add_argument("--rpm-min", type=float, default=300.0)
+    p.add_argument("--rpm-max", type=float, default=4800.0)
+    p.add_argument("--n-speeds", type=int, default=500)
+    p.add_argument(
+        "--speed-rpm",
+        type=float,
+        default=None,
+        help="speed for orbits and deflected shape (default: model's)",
+    )
+    p.add_argument(
+        "--nodes",
+        default=None,
+        help="comma-separated nodes/stations to report (default: bearings + unbalance nodes)",
+    )
+    p.set_defaults(func=cmd_unbalance)
+
+    p = sub.add_parser(
+        "static", help="gravity deflection with journals as hinges; bearing reactions"
+    )
+    add_model_arg(p)
+    add_output_args(p)
+    p.set_defaults(func=cmd_static)
+
+    p = sub.add_parser("frf", help="harmonic frequency-response function between two DOFs")
+    add_model_arg(p)
+    add_output_args(p)
+    p.add_argument(
+        "--in",
+        dest="in_dof",
+        default=None,
+        help="input DOF: COMPONENT@NODE (u, w, theta, psi; node index or station) or 'axial' "
+        "(default: w at the first journal bearing)",
+    )
+    p.add_argument("--out", dest="out_dof", default=None, help="output DOF (default: same as --in)")
+    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    p.add_argument("--fmin-hz", type=float, default=1.0)
+    p.add_argument("--fmax-hz", type=float, default=120.0)
+    p.add_argument("--n-freq", type=int, default=1000)
+    _add_coupled_args(p)
+    p.set_defaults(func=cmd_frf)
+
+    p = sub.add_parser("calibration", help="model versus the reference study (SPEC §1 table)")
+    add_model_arg(p)
+    add_output_args(p)
+    p.set_defaults(func=cmd_calibration)
+
+
+def _add_coupled_args(p: argparse.ArgumentParser) -> None:
+    """Hook for the coupled (thrust bearing) options added by later modules."""
+
+
+def _speed(args, model) -> float:
+    return model.speed_rad_s if getattr(args, "speed_rpm", None) is None else args.speed_rpm * RPM
+
+
+# ---------------------------------------------------------------------------------------
+
+
+def cmd_model(args) -> int:
+    from solver.fe.assembly import assemble_structure
+    from solver.fe.checks import element_length_check
+
+    model = load_rotor(model_path(args))
+    st = assemble_structure(model)
+    chk = element_length_check(model)
+    out = {
+        "name": model.name,
+        "source": model.source,
+        "n_elements": len(model.elements),
+        "n_nodes": model.n_nodes,
+        "n_dof": model.n_dof,
+        "length_m": model.length_m,
+        "total_mass_kg": st.total_mass_kg,
+        "speed_rad_s": model.speed_rad_s,
+        "collar_node": model.collar_node,
+        "bearings": [{"name": b.name, "node": b.node} for b in model.bearings],
+        "stations": model.stations,
+        "element_check": [
+            {"element": i, "length_m": L, "critical_length_m": Lc, "ratio": L / Lc, "ok": bool(ok)}
+            for i, (L, Lc, ok) in enumerate(
+                zip(chk.length_m, chk.critical_length_m, chk.ok, strict=True)
+            )
+        ],
+        "element_check_omega_rad_s": chk.omega_rad_s,
+        "element_check_max_ratio": chk.max_ratio,
+    }
+    if args.json:
+        emit_json(out)
+        return 0
+    print(f"{model.name}  ({model.source})")
+    print(
+        f"  {len(model.elements)} elements, {model.n_nodes} nodes, {model.n_dof} DOF, "
+        f"{model.length_m:.3f} m, {st.total_mass_kg:,.0f} kg, {model.speed_rad_s / RPM:.0f} rpm"
+    )
+    print(
+        "  bearings: "
+        + ", ".join(f"{b.name}@{b.node}" for b in model.bearings)
+        + (f"; thrust collar @{model.collar_node}" if model.collar_node is not None else "")
+    )
+    rows = [
+        [i, model.elements[i].label, L, Lc, L / Lc, "ok" if ok else "TOO LONG"]
+        for i, (L, Lc, ok) in enumerate(
+            zip(chk.length_m, chk.critical_length_m, chk.ok, strict=True)
+        )
+    ]
+    print(
+        f"\nElement length check at ω = {chk.omega_rad_s / RPM:.0f} rpm "
+        f"(L ≪ π (EI/(ω² m))^¼ ; flagged above L/Lc = {chk.limit_ratio}):"
+    )
+    print(format_table(["elem", "label", "L [m]", "Lc [m]", "L/Lc", ""], rows, ".3f"))
+    return 0
+
+
+def _mode_rows(modes, regions, M):
+    from solver.linear.modal import region_shares
+
+    out = []
+    for k in range(len(modes)):
+        rs = region_shares(modes.shapes[k], M, regions)
+        reg, share = max(rs.items(), key=lambda kv: kv[1])
+        out.append(
+            {
+                "number": k + 1,
+                "frequency_hz": float(modes.frequency_hz[k]),
+                "h": float(modes.h[k]),
+                "direction": modes.direction[k],
+                "whirl": modes.whirl[k],
+                "whirl_ratio": float(modes.whirl_ratio[k]),
+                "axial_participation": float(modes.axial_participation[k]),
+                "energy_share": {
+                    "horizontal": float(modes.energy_share[k, 0]),
+                    "vertical": float(modes.energy_share[k, 1]),
+                    "axial": float(modes.energy_share[k, 2]),
+                },
+                "eigenvalue": complex(modes.eigenvalues[k]),
+                "region": reg,
+                "region_share": share,
+            }
+        )
+    return out
+
+
+def _shape_json(modes, k, normalize: str):
+    from solver.linear.modal import normalize_per_direction
+
+    if normalize == "per-direction":
+        d = normalize_per_direction(modes.shapes[k], modes.n_nodes)
+    else:
+        d = modes.node_shapes(k)
+    return {key: {"re": np.real(v), "im": np.imag(v)} for key, v in d.items()}
+
+
+def cmd_modes(args) -> int:
+    from solver.fe.assembly import assemble_structure, linear_system
+    from solver.linear.modal import modal_analysis
+    from solver.model.rotor import node_labels
+
+    model = load_rotor(model_path(args))
+    speed = _speed(args, model)
+    st = assemble_structure(model)
+    sys_ = linear_system(model, speed, st)
+    modes = modal_analysis(sys_, n_modes=args.n_modes, fmax_hz=args.fmax_hz)
+    rows = _mode_rows(modes, node_labels(model), st.M)
+    if args.shapes:
+        for k, r in enumerate(rows):
+            r["shape"] = _shape_json(modes, k, args.normalize)
+    if (d := plot_dir(args)) is not None:
+        from solver.plots.rotor import plot_mode_shapes
+
+        for f in plot_mode_shapes(model, modes, d, normalize=args.normalize):
+            print(f"wrote {f}")
+    if args.json:
+        emit_json({"speed_rad_s": speed, "thrust_bearing": False, "modes": rows})
+        return 0
+    print(f"{model.name}: damped modes at {speed / RPM:.0f} rpm (thrust bearing absent)")
+    print(
+        format_table(
+            ["#", "f [Hz]", "h", "direction", "whirl", "axial", "region"],
+            [
+                [
+                    r["number"],
+                    r["frequency_hz"],
+                    r["h"],
+                    r["direction"],
+                    r["whirl"],
+                    r["axial_participation"],
+                    f"{r['region']} ({r['region_share']:.0%})",
+                ]
+                for r in rows
+            ],
+            ".4g",
+        )
+    )
+    return 0
+
+
+def cmd_campbell(args) -> int:
+    from solver.linear.campbell import campbell
+
+    model = load_rotor(model_path(args))
+    speeds = np.linspace(args.rpm_min, args.rpm_max, args.n_speeds) * RPM
+    with tqdm(
+        total=speeds.size, desc="campbell", unit="speed", disable=args.json, leave=False
+    ) as bar:
+        res = campbell(model, speeds, args.n_modes, progress=lambda i, n: bar.update(1))
+    if (d := plot_dir(args)) is not None:
+        from solver.plots.rotor import plot_campbell
+
+        print(f"wrote {plot_campbell(res, d)}")
+    if args.json:
+        emit_json(
+            {
+                "speed_rad_s": res.speed_rad_s,
+                "modes": [
+                    {
+                        "track": j + 1,
+                        "frequency_hz": res.frequency_hz[:, j],
+                        "h": res.h[:, j],
+                        "whirl": ["forward" if w > 0 else "backward" for w in res.whirl[:, j]],
+                        "mac": res.mac[:, j],
+                        "critical_speeds_rad_s": res.critical_speeds_rad_s[j],
+                    }
+                    for j in range(res.frequency_hz.shape[1])
+                ],
+            }
+        )
+        return 0
+    print(
+        f"{model.name}: Campbell diagram, {speeds.size} speeds, "
+        f"{res.frequency_hz.shape[1]} tracked modes"
+    )
+    pick = np.unique(np.linspace(0, speeds.size - 1, min(6, speeds.size)).round().astype(int))
+    hdr = ["track", "whirl@max"] + [f"{res.speed_rpm[i]:.0f} rpm" for i in pick] + ["1X crit [rpm]"]
+    rows = []
+    for j in range(res.frequency_hz.shape[1]):
+        crit = ", ".join(f"{c / RPM:.0f}" for c in res.critical_speeds_rad_s[j]) or "-"
+        rows.append(
+            [j + 1, "FW" if res.whirl[-1, j] > 0 else "BW"]
+            + [f"{res.frequency_hz[i, j]:.2f}" for i in pick]
+            + [crit]
+        )
+    print("damped frequency [Hz] per track:")
+    print(format_table(hdr, rows))
+    print(f"lowest MAC between consecutive speeds: {res.mac[1:].min():.3f}")
+    return 0
+
+
+def _report_nodes(args, model) -> list[int]:
+    if args.nodes:
+        return [model.node_of(s.strip()) for s in args.nodes.split(",")]
+    nodes = [b.node for b in model.bearings] + [u.node for u in model.unbalances]
+    return sorted(set(nodes))
+
+
+def cmd_unbalance(args) -> int:
+    from solver.linear.harmonic import unbalance_response
+
+    model = load_rotor(model_path(args))
+    if not model.unbalances:
+        raise SystemExit(f"ssv: {model.source} defines no unbalances")
+    speeds = np.linspace(args.rpm_min, args.rpm_max, args.n_speeds) * RPM
+    op = _speed(args, model)
+    if not np.any(np.isclose(speeds, op)):
+        speeds = np.sort(np.append(speeds, op))
+    k_op = int(np.argmin(np.abs(speeds - op)))
+    with tqdm(
+        total=speeds.size, desc="unbalance", unit="speed", disable=args.json, leave=False
+    ) as bar:
+        res = unbalance_response(model, speeds, progress=lambda i, n: bar.update(i - bar.n))
+    nodes = _report_nodes(args, model)
+    names = {v: k for k, v in model.stations.items()}
+    orbit_rows = []
+    for nd in nodes:
+        o = res.orbit(k_op, nd)
+        orbit_rows.append(
+            {
+                "node": nd,
+                "station": names.get(nd, ""),
+                "u_amplitude_m": abs(o.U),
+                "u_phase_rad": float(np.angle(o.U)),
+                "w_amplitude_m": abs(o.W),
+                "w_phase_rad": float(np.angle(o.W)),
+                "major_m": o.major_m,
+                "minor_m": o.minor_m,
+                "whirl": "forward" if o.forward else "backward",
+                "major_axis_angle_rad": o.angle_rad,
+            }
+        )
+    if (d := plot_dir(args)) is not None:
+        from solver.plots.rotor import plot_unbalance
+
+        for f in plot_unbalance(model, res, nodes, k_op, d):
+            print(f"wrote {f}")
+    if args.json:
+        X = res.X
+        emit_json(
+            {
+                "speed_rad_s": res.speed_rad_s,
+                "unbalances": [
+                    {"node": u.node, "me_kg_m": u.me_kg_m, "phase_rad": u.phase_rad}
+                    for u in model.unbalances
+                ],
+                "response": [
+                    {
+                        "node": nd,
+                        "station": names.get(nd, ""),
+                        "u_amplitude_m": np.abs(X[:, 4 * nd]),
+                        "u_phase_rad": np.angle(X[:, 4 * nd]),
+                        "w_amplitude_m": np.abs(X[:, 4 * nd + 1]),
+                        "w_phase_rad": np.angle(X[:, 4 * nd + 1]),
+                    }
+                    for nd in nodes
+                ],
+                "operating_speed_rad_s": float(speeds[k_op]),
+                "orbits": orbit_rows,
+                "deflected_shape": {
+                    "y_m": model.node_y_m,
+                    "u": {"re": X[k_op, 0:-1:4].real, "im": X[k_op, 0:-1:4].imag},
+                    "w": {"re": X[k_op, 1:-1:4].real, "im": X[k_op, 1:-1:4].imag},
+                },
+            }
+        )
+        return 0
+    print(
+        f"{model.name}: unbalance response, {speeds.size} speeds "
+        f"{speeds[0] / RPM:.0f}..{speeds[-1] / RPM:.0f} rpm; orbits at {speeds[k_op] / RPM:.0f} rpm"
+    )
+    print(
+        format_table(
+            ["node", "station", "|u| [um]", "|w| [um]", "major [um]", "minor [um]", "whirl"],
+            [
+                [
+                    r["node"],
+                    r["station"],
+                    r["u_amplitude_m"] * 1e6,
+                    r["w_amplitude_m"] * 1e6,
+                    r["major_m"] * 1e6,
+                    r["minor_m"] * 1e6,
+                    r["whirl"],
+                ]
+                for r in orbit_rows
+            ],
+            ".3g",
+        )
+    )
+    print("\npeak response over the sweep:")
+    rows = []
+    for nd in nodes:
+        for c, j in (("u", 0), ("w", 1)):
+            a = res.amplitude(4 * nd + j)
+            i = int(np.argmax(a))
+            rows.append([nd, names.get(nd, ""), c, a[i] * 1e6, res.speed_rpm[i]])
+    print(format_table(["node", "station", "dir", "peak [um]", "at [rpm]"], rows, ".4g"))
+    return 0
+
+
+def cmd_static(args) -> int:
+    from solver.fe.static import static_deflection
+
+    model = load_rotor(model_path(args))
+    r = static_deflection(model)
+    if (d := plot_dir(args)) is not None:
+        from solver.plots.rotor import plot_static
+
+        print(f"wrote {plot_static(model, r, d)}")
+    if args.json:
+        emit_json(
+            {
+                "weight_n": r.weight_n,
+                "nodes": [
+                    {
+                        "index": i,
+                        "axial_position_m": r.y_m[i],
+                        "u_m": r.u_m[i],
+                        "w_m": r.w_m[i],
+                        "theta_rad": r.theta_rad[i],
+                        "psi_rad": r.psi_rad[i],
+                    }
+                    for i in range(model.n_nodes)
+                ],
+                "reactions": [
+                    {"bearing": n, "node": nd, "fx_n": f[0], "fz_n": f[1]}
+                    for n, nd, f in zip(
+                        r.bearing_names, r.bearing_nodes, r.reactions_n, strict=True
+                    )
+                ],
+            }
+        )
+        return 0
+    print(f"{model.name}: static deflection under gravity, journals as hinges")
+    print(
+        format_table(
+            ["bearing", "node", "Fx [kN]", "Fz [kN]"],
+            [
+                [n, nd, f[0] / 1e3, f[1] / 1e3]
+                for n, nd, f in zip(r.bearing_names, r.bearing_nodes, r.reactions_n, strict=True)
+            ],
+            ".2f",
+        )
+    )
+    print(
+        f"sum of reactions {r.reactions_n[:, 1].sum() / 1e3:.2f} kN = "
+        f"weight {r.weight_n / 1e3:.2f} kN"
+    )
+    i = int(np.argmax(np.abs(r.w_m)))
+    print(f"max deflection {r.w_m[i] * 1e6:.1f} um at node {i}")
+    if model.collar_node is not None:
+        c = model.collar_node
+        print(f"collar node {c}: theta = {r.theta_rad[c]:.3e} rad, w = {r.w_m[c] * 1e6:.1f} um")
+    return 0
+
+
+def cmd_frf(args) -> int:
+    from solver.fe.assembly import linear_system, parse_dof
+    from solver.linear.harmonic import frf
+
+    model = load_rotor(model_path(args))
+    speed = _speed(args, model)
+    if args.in_dof is None:
+        args.in_dof = f"w@{model.bearings[0].name}" if model.bearings else "w@0"
+    i_in = parse_dof(model, args.in_dof)
+    out_txt = args.out_dof or args.in_dof
+    i_out = parse_dof(model, out_txt)
+    f = np.linspace(args.fmin_hz, args.fmax_hz, args.n_freq)
+    res = frf(linear_system(model, speed), i_in, i_out, f)
+    amp = res.amplitude(0)
+    from scipy.signal import find_peaks
+
+    pk, _ = find_peaks(amp)
+    if (d := plot_dir(args)) is not None:
+        from solver.plots.rotor import plot_frf
+
+        print(f"wrote {plot_frf(res, f'{out_txt} / {args.in_dof}', d)}")
+    if args.json:
+        emit_json(
+            {
+                "input": args.in_dof,
+                "output": out_txt,
+                "speed_rad_s": speed,
+                "frequency_hz": f,
+                "amplitude": amp,
+                "phase_rad": res.phase_unwrapped_rad(0),
+                "peaks_hz": f[pk],
+            }
+        )
+        return 0
+    print(
+        f"{model.name}: FRF {out_txt} / {args.in_dof} at {speed / RPM:.0f} rpm, "
+        f"{f[0]:.1f}..{f[-1]:.1f} Hz (receptance, SI)"
+    )
+    print(
+        format_table(
+            ["peak", "f [Hz]", "|H|"], [[i + 1, f[k], amp[k]] for i, k in enumerate(pk)], ".4g"
+        )
+    )
+    return 0
+
+
+def cmd_calibration(args) -> int:
+    from solver.calibration import REFERENCE_COLLAR_ROTATION_RAD, calibration_table
+
+    model = load_rotor(model_path(args))
+    res = calibration_table(model)
+    if args.json:
+        emit_json(
+            {
+                "ok": res.ok,
+                "modes": [
+                    {
+                        "number": r.ref.number,
+                        "shape": r.ref.shape,
+                        "reference_hz": r.ref.frequency_hz,
+                        "reference_h": r.ref.h,
+                        "model_mode": r.model_number,
+                        "frequency_hz": r.frequency_hz,
+                        "h": r.h,
+                        "error": r.error,
+                        "tolerance": r.ref.tolerance,
+                        "direction": r.direction,
+                        "region": r.region,
+                        "ok": r.ok,
+                    }
+                    for r in res.rows
+                ],
+                "collar_rotation": [
+                    {"node": n, "model_rad": v, "reference_rad": REFERENCE_COLLAR_ROTATION_RAD[n]}
+                    for n, v in res.collar_rotation_rad.items()
+                ],
+            }
+        )
+        return 0 if res.ok else 1
+    print(f"{model.name}: calibration against SPEC §1 (3600 rpm, thrust bearing absent)")
+    rows = [
+        [
+            r.ref.number,
+            r.ref.shape,
+            r.ref.frequency_hz,
+            r.frequency_hz,
+            f"{r.error * 100:+.1f}%",
+            f"±{r.ref.tolerance:.0%}",
+            r.ref.h,
+            r.h,
+            f"{r.direction}/{r.region}",
+            r.model_number,
+            "ok" if r.ok else "MISS",
+        ]
+        for r in res.rows
+    ]
+    print(
+        format_table(
+            [
+                "ref",
+                "shape",
+                "ref Hz",
+                "model Hz",
+                "error",
+                "tol",
+                "ref h",
+                "model h",
+                "model dir/region",
+                "model #",
+                "",
+            ],
+            rows,
+            ".3g",
+        )
+    )
+    for n, v in res.collar_rotation_rad.items():
+        ref = REFERENCE_COLLAR_ROTATION_RAD[n]
+        print(
+            f"gravity rotation at node {n}: model {v:.3e} rad, reference {ref:.3e} rad "
+            f"({(v / ref - 1) * 100:+.1f}%{', target ±10%' if n == 22 else ''})"
+        )
+    print("calibration: " + ("PASS" if res.ok else "FAIL"))
+    return 0 if res.ok else 1

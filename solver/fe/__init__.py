@@ -1,0 +1,1 @@
+"""Rotor finite elements: beam elements, disks, bearings, assembly, statics."""

@@ -1,0 +1,1 @@
+"""Linear analyses: complex modes, MAC tracking, Campbell, harmonic responses."""

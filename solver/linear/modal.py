@@ -1,0 +1,308 @@
+"""Complex modal analysis of ``M q̈ + C q̇ + K q = 0`` (SPEC §5).
+
+State space ``z = [q̇; q]``, ``ż = A z`` with ``A = [[−M⁻¹C, −M⁻¹K], [I, 0]]``; eigenvalues
+``λ = −h|λ| ± i ω_d``: damped frequency ``Im λ / 2π``, non-dimensional damping
+``h = −Re λ / |λ|`` (Lalanne & Ferraris §3.3). One mode per conjugate pair (Im λ > 0);
+overdamped (real) roots are counted, rigid-body roots (|λ| below ``RIGID_TOL``) dropped.
+
+A DOF that carries no stiffness and no damping coupling at all (the axial DOF before the
+thrust bearing is attached) is a decoupled rigid-body DOF: it is removed from the
+eigenproblem and its shape entries are zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
+
+from solver.fe.assembly import LinearSystem
+
+RIGID_TOL = 1e-2  # rad/s: |λ| below this is a rigid-body root, not a mode
+DIRECTION_SHARE = 0.6  # lateral energy share above which a mode is "horizontal"/"vertical"
+AXIAL_SHARE = 0.5  # kinetic-energy share of the axial DOF above which a mode is "axial"
+H_OVERDAMPED = 0.9  # roots this damped are counted as overdamped, not listed as modes
+ARNOLDI_SHIFT = -1.0  # rad/s: shift-invert point (off 0 so free-free rotors factor too)
+ARNOLDI_TOL = 1e-13  # relative accuracy of the Arnoldi Ritz values
+ARNOLDI_MAX_FRACTION = 0.4  # beyond this share of all roots, a dense eig is cheaper
+
+
+@dataclass(frozen=True)
+class ModalResult:
+    """Modes sorted by damped frequency.
+
+    Arrays over modes m and DOFs n: ``eigenvalues`` (m,) complex 1/s, ``frequency_hz`` (m,),
+    ``h`` (m,), ``shapes`` (m, n) complex displacement shapes normalised so the largest
+    translational component (u, w or axial) is 1 (real); ``energy_share`` (m, 3) kinetic
+    energy fractions (horizontal, vertical, axial); ``whirl_ratio`` (m,) in [−1, 1]
+    (+1 circular forward whirl, −1 circular backward); ``direction`` and ``whirl`` labels.
+    """
+
+    eigenvalues: np.ndarray
+    frequency_hz: np.ndarray
+    h: np.ndarray
+    shapes: np.ndarray
+    energy_share: np.ndarray
+    whirl_ratio: np.ndarray
+    direction: tuple[str, ...]
+    whirl: tuple[str, ...]
+    speed_rad_s: float
+    n_nodes: int
+    n_overdamped: int
+    n_rigid: int
+
+    def __len__(self) -> int:
+        return self.frequency_hz.size
+
+    @property
+    def axial_participation(self) -> np.ndarray:
+        return self.energy_share[:, 2]
+
+    def node_shapes(self, k: int) -> dict[str, np.ndarray]:
+        """Complex per-node components of mode k: u, w, theta, psi (n_nodes,), axial scalar."""
+        q = self.shapes[k]
+        nodes = q[: 4 * self.n_nodes].reshape(-1, 4)
+        return {
+            "u": nodes[:, 0],
+            "w": nodes[:, 1],
+            "theta": nodes[:, 2],
+            "psi": nodes[:, 3],
+            "axial": q[-1],
+        }
+
+
+def _decoupled_dofs(sys: LinearSystem) -> np.ndarray:
+    """DOFs with no stiffness and no damping in their rows/columns (free rigid DOFs)."""
+    K, C = sys.K, sys.C
+    scale_k = np.abs(K).max() or 1.0
+    scale_c = np.abs(C).max() or 1.0
+    dead = (np.abs(K).max(axis=0) <= 1e-14 * scale_k) & (np.abs(K).max(axis=1) <= 1e-14 * scale_k)
+    dead &= (np.abs(C).max(axis=0) <= 1e-14 * scale_c) & (np.abs(C).max(axis=1) <= 1e-14 * scale_c)
+    # only DOFs decoupled in the mass matrix too (the lumped axial DOF)
+    offdiag = np.abs(sys.M - np.diag(np.diag(sys.M))).max(axis=1)
+    return dead & (offdiag == 0.0)
+
+
+def state_matrix(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """``A = [[−M⁻¹C, −M⁻¹K], [I, 0]]`` (2n x 2n)."""
+    n = M.shape[0]
+    cho = sla.cho_factor(M, check_finite=False)
+    MinvCK = sla.cho_solve(cho, np.hstack([C, K]), check_finite=False)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, :] = -MinvCK
+    A[n:, :n] = np.eye(n)
+    return A
+
+
+def modal_analysis(
+    sys: LinearSystem, n_modes: int | None = None, fmax_hz: float | None = None
+) -> ModalResult:
+    """Damped complex modes of a linear system, sorted by damped frequency.
+
+    ``n_modes`` keeps the first modes, ``fmax_hz`` those below a frequency. When a subset
+    is asked for, the roots closest to the origin come from shift-invert Arnoldi (ARPACK)
+    on the exact state matrix, ``(A − σI)⁻¹`` applied through one LU of
+    ``Q(σ) = σ² M + σ C + K`` — exact to 1e-12 and several times faster than a dense
+    ``eig`` of the 2n x 2n state matrix, which remains the path for all modes and the
+    fallback whenever the subset cannot be proven complete.
+
+    Roots with ``h ≥ H_OVERDAMPED`` (numerically complex but critically damped, e.g. the
+    high-frequency tail of Rayleigh damping) are counted as overdamped, not listed.
+    """
+    n = sys.n_dof
+    keep = ~_decoupled_dofs(sys)
+    idx = np.flatnonzero(keep)
+    M = sys.M[np.ix_(idx, idx)]
+    C = sys.C[np.ix_(idx, idx)]
+    K = sys.K[np.ix_(idx, idx)]
+    found = None
+    if n_modes is not None or fmax_hz is not None:
+        found = _arnoldi_subset(M, C, K, n_modes, fmax_hz)
+    if found is None:
+        lam_all, Z = sla.eig(state_matrix(M, C, K), check_finite=False, overwrite_a=True)
+        sel, n_over, n_rig = _select(lam_all, n_modes, fmax_hz)
+        found = (lam_all[sel], Z[idx.size :, sel].T, n_over, n_rig)
+    lam_sel, vecs, n_over, n_rig = found
+    X = np.zeros((lam_sel.size, n), dtype=complex)
+    X[:, idx] = vecs
+    shapes = normalize_max(X, sys.n_nodes)
+    share = energy_shares(shapes, sys.M, sys.n_nodes)
+    whirl_ratio = whirl_ratios(shapes, sys.n_nodes)
+    return ModalResult(
+        eigenvalues=lam_sel,
+        frequency_hz=lam_sel.imag / (2 * np.pi),
+        h=-lam_sel.real / np.abs(lam_sel),
+        shapes=shapes,
+        energy_share=share,
+        whirl_ratio=whirl_ratio,
+        direction=tuple(classify_direction(s) for s in share),
+        whirl=tuple("forward" if r > 0 else "backward" for r in whirl_ratio),
+        speed_rad_s=sys.speed_rad_s,
+        n_nodes=sys.n_nodes,
+        n_overdamped=n_over,
+        n_rigid=n_rig + 2 * int((~keep).sum()),
+    )
+
+
+def _select(lam: np.ndarray, n_modes: int | None, fmax_hz: float | None):
+    """Indices of the listed modes (Im λ > 0, h < H_OVERDAMPED) by Im λ, and the counts of
+    overdamped and rigid-body roots."""
+    mag = np.abs(lam)
+    rigid = mag < RIGID_TOL
+    h = -lam.real / np.where(mag == 0, 1.0, mag)
+    osc = (~rigid) & (lam.imag > 1e-9 * np.maximum(mag, 1.0)) & (h < H_OVERDAMPED)
+    n_over = int(np.sum((~rigid) & (np.abs(lam.imag) <= 1e-9 * np.maximum(mag, 1.0))))
+    n_over += int(np.sum((~rigid) & (lam.imag > 1e-9 * np.maximum(mag, 1.0)) & (h >= H_OVERDAMPED)))
+    sel = np.flatnonzero(osc)
+    sel = sel[np.argsort(lam.imag[sel], kind="stable")]
+    if fmax_hz is not None:
+        sel = sel[lam.imag[sel] / (2 * np.pi) <= fmax_hz]
+    if n_modes is not None:
+        sel = sel[:n_modes]
+    return sel, n_over, int(rigid.sum())
+
+
+def _arnoldi_subset(M, C, K, n_modes, fmax_hz):
+    """Lowest modes by shift-invert Arnoldi, or None when completeness is not proven.
+
+    Arnoldi returns the k roots nearest σ; every listed mode (h < H_OVERDAMPED) with
+    ``Im λ ≤ ω`` has ``|λ| ≤ ω / sqrt(1 − H_OVERDAMPED²)``, so the subset is complete
+    when that radius lies inside the largest |λ − σ| found. Otherwise k is doubled.
+    """
+    n = M.shape[0]
+    sigma = ARNOLDI_SHIFT
+    try:
+        lu = sla.lu_factor(sigma * sigma * M + sigma * C + K, check_finite=False)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    CsM = C + sigma * M
+
+    def matvec(z):
+        z1, z2 = z[:n], z[n:]
+        b = sla.lu_solve(lu, -(M @ z1) - CsM @ z2, check_finite=False)
+        return np.concatenate([z2 + sigma * b, b])
+
+    op = LinearOperator((2 * n, 2 * n), matvec=matvec, dtype=float)
+    want = n_modes if n_modes is not None else 8
+    k = min(2 * want + 24, 2 * n - 2)
+    cos_h = np.sqrt(1.0 - H_OVERDAMPED**2)
+    while k < ARNOLDI_MAX_FRACTION * 2 * n:
+        try:
+            mu, V = eigs(op, k=k, tol=ARNOLDI_TOL, ncv=min(2 * n, 2 * k + 20), v0=np.ones(2 * n))
+        except ArpackNoConvergence:
+            return None
+        lam = sigma + 1.0 / mu
+        radius = np.abs(lam - sigma).max()
+        sel, n_over, n_rig = _select(lam, n_modes, fmax_hz)
+        if n_modes is not None and sel.size == n_modes:
+            needed = lam.imag[sel[-1]] / cos_h + abs(sigma)
+        elif fmax_hz is not None and (n_modes is None or sel.size < n_modes):
+            needed = 2 * np.pi * fmax_hz / cos_h + abs(sigma)
+        else:
+            needed = np.inf
+        if needed < radius * (1 - 1e-9):
+            return lam[sel], V[n:, sel].T, n_over, n_rig
+        k *= 2
+    return None
+
+
+def _translational(n_nodes: int) -> np.ndarray:
+    t = np.zeros(4 * n_nodes + 1, bool)
+    t[0 : 4 * n_nodes : 4] = True
+    t[1 : 4 * n_nodes : 4] = True
+    t[-1] = True
+    return t
+
+
+def normalize_max(X: np.ndarray, n_nodes: int) -> np.ndarray:
+    """Scale each row so its largest translational component (u, w, axial) is exactly 1.
+
+    Rotations are scaled with the same factor (their units are rad per unit translation).
+    """
+    t = _translational(n_nodes)
+    Xt = X[:, t]
+    k = np.argmax(np.abs(Xt), axis=1)
+    ref = Xt[np.arange(X.shape[0]), k]
+    ref = np.where(ref == 0, 1.0, ref)
+    return X / ref[:, None]
+
+
+def normalize_per_direction(shape: np.ndarray, n_nodes: int) -> dict[str, np.ndarray]:
+    """SPEC §5 per-direction normalisation of one complex shape (n_dof,).
+
+    The vertical plane (w, θ, axial) is divided by the largest of |w| and |axial|, the
+    horizontal plane (u, ψ, axial) by the largest of |u| and |axial|, each reference made
+    real positive. Returns dict with ``u, psi, axial_h`` (horizontal) and ``w, theta,
+    axial_v`` (vertical).
+    """
+    nodes = shape[: 4 * n_nodes].reshape(-1, 4)
+    ax = shape[-1]
+    out = {}
+    for plane, (tr, rot) in {"h": (0, 3), "v": (1, 2)}.items():
+        cand = np.concatenate([nodes[:, tr], [ax]])
+        ref = cand[np.argmax(np.abs(cand))]
+        ref = ref if ref != 0 else 1.0
+        out["u" if plane == "h" else "w"] = nodes[:, tr] / ref
+        out["psi" if plane == "h" else "theta"] = nodes[:, rot] / ref
+        out[f"axial_{plane}"] = ax / ref
+    return out
+
+
+def energy_shares(X: np.ndarray, M: np.ndarray, n_nodes: int) -> np.ndarray:
+    """Kinetic-energy fractions (horizontal u/ψ, vertical w/θ, axial) of each shape, (m, 3)."""
+    n_lat = 4 * n_nodes
+    hor = np.zeros(M.shape[0], bool)
+    hor[0:n_lat:4] = True
+    hor[3:n_lat:4] = True
+    ver = np.zeros(M.shape[0], bool)
+    ver[1:n_lat:4] = True
+    ver[2:n_lat:4] = True
+    out = np.empty((X.shape[0], 3))
+    for j, mask in enumerate((hor, ver)):
+        Xs = X[:, mask]
+        out[:, j] = np.sum((Xs @ M[np.ix_(mask, mask)]) * Xs.conj(), axis=1).real
+    out[:, 2] = np.abs(X[:, -1]) ** 2 * M[-1, -1]
+    tot = out.sum(axis=1, keepdims=True)
+    return out / np.where(tot == 0, 1.0, tot)
+
+
+def classify_direction(share: np.ndarray) -> str:
+    """'axial', 'horizontal', 'vertical' or 'both' from the energy shares."""
+    h, v, a = share
+    if a >= AXIAL_SHARE:
+        return "axial"
+    lat = h + v
+    if lat > 0 and h / lat >= DIRECTION_SHARE:
+        return "horizontal"
+    if lat > 0 and v / lat >= DIRECTION_SHARE:
+        return "vertical"
+    return "both"
+
+
+def whirl_ratios(X: np.ndarray, n_nodes: int) -> np.ndarray:
+    """Amplitude-weighted whirl sense in [−1, 1] of each shape (+ forward with spin +y).
+
+    For ``u = Re(U e^{iωt})``, ``w = Re(W e^{iωt})``, a forward (spin-wise, +z toward +x)
+    circular orbit has ``U = −i W``; the ratio is ``−2 Σ Im(U W*) / Σ(|U|² + |W|²)``.
+    """
+    U = X[:, 0 : 4 * n_nodes : 4]
+    W = X[:, 1 : 4 * n_nodes : 4]
+    num = -2.0 * np.imag(U * W.conj()).sum(axis=1)
+    den = (np.abs(U) ** 2 + np.abs(W) ** 2).sum(axis=1)
+    return num / np.where(den == 0, 1.0, den)
+
+
+def region_shares(shape: np.ndarray, M: np.ndarray, node_regions: list[str]) -> dict[str, float]:
+    """Translational kinetic-energy share of a shape per named region of nodes."""
+    n_nodes = len(node_regions)
+    d = np.diag(M)
+    e = np.zeros(n_nodes)
+    for j in (0, 1):
+        e += np.abs(shape[j : 4 * n_nodes : 4]) ** 2 * d[j : 4 * n_nodes : 4]
+    tot = e.sum() or 1.0
+    out: dict[str, float] = {}
+    for r, v in zip(node_regions, e, strict=True):
+        out[r] = out.get(r, 0.0) + float(v / tot)
+    return out

@@ -1,0 +1,1 @@
+"""Matplotlib figures that read solver results (no computation here)."""
