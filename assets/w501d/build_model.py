@@ -7,12 +7,30 @@ below, so every representative number has one documented origin:
     python assets/w501d/build_model.py --fit      # least-squares calibration of PARAMS
                                                   # against SPEC §1, prints the new PARAMS
 
-The fit is deterministic (trust-region least squares from the PARAMS start, no random
-numbers). ``ssv calibration`` prints the model-versus-reference table of the shipped file.
+Calibration (``--fit``, deterministic: trust-region least squares from the PARAMS start, no
+random numbers, finite-difference Jacobian). The fitted quantities are the continuous
+entries of ``PARAMS`` (bearing coefficients per direction, stiffness diameters, shaft
+diameters, lumped masses, element lengths of the coupling span and exciter overhang), in
+log scale, inside ``BOUNDS`` (the physical limits below). The residual (:func:`residuals`)
+compares the model's *first eleven modes in frequency order* with the eleven reference
+modes of SPEC §1 (so no extra mode may sit among them):
+
+* log frequency error scaled by the tolerance (5 % modes 1–6, 10 % modes 7–11);
+* direction: horizontal/vertical kinetic-energy share beyond 0.75 (classifier: 0.6);
+* region: the reference's dominant region group ahead of every other by 0.1;
+* mode 12 above 125 Hz (no extra mode near the reference ones);
+* gravity rotation at the collar node 22 (1.06e-4 rad) and, weaker, at node 18 (1.42e-4);
+* damping h of each mode towards the reference h (weak);
+* a weak pull towards the start values.
+
+The hinge terms are smooth (squared ramps), so the problem is well posed for the
+finite-difference Jacobian. ``ssv calibration`` (Hungarian matching in
+``solver.calibration``) then prints the model-versus-reference table of the shipped file.
 
 Layout (SPEC §1): 41 elements, 42 nodes, 17.52 m; left to right turbine, combustor,
 compressor, thrust collar, coupling span, generator, exciter. BRG1 node 3, thrust collar
-node 22, BRG3 node 32 fixed by SPEC; BRG2 (node 17) and BRG4 (node 39) representative.
+node 22, BRG3 node 32 fixed by SPEC; BRG2 (node 17, compressor inlet end) and BRG4 (node 38,
+generator non-drive end, exciter overhung 3 elements beyond it) representative.
 """
 
 from __future__ import annotations
@@ -25,91 +43,151 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 TARGET_MASS_KG = 48_758.0  # SPEC §1
+TOTAL_LENGTH_M = 17.52  # SPEC §1
 RHO = 7850.0  # kg/m^3, forged rotor steel (26NiCrMoV)
 E = 2.07e11  # Pa
 NU = 0.29
 
 # Calibrated parameter set (output of --fit; see module docstring). SI units.
 PARAMS: dict[str, float] = {
-    # journal bearing direct stiffness / damping at 3600 rpm (N/m, N s/m), film + pedestal
-    "k_h_BRG1": 1.8e8, "k_v_BRG1": 4.0e8, "c_h_BRG1": 2.0e5, "c_v_BRG1": 3.0e5,
-    "k_h_BRG2": 1.8e8, "k_v_BRG2": 4.0e8, "c_h_BRG2": 2.0e5, "c_v_BRG2": 3.0e5,
-    "k_h_BRG3": 1.8e8, "k_v_BRG3": 3.2e8, "c_h_BRG3": 2.0e5, "c_v_BRG3": 3.0e5,
-    "k_h_BRG4": 1.8e8, "k_v_BRG4": 3.2e8, "c_h_BRG4": 2.0e5, "c_v_BRG4": 3.0e5,
-    # stiffness outer diameters of the built-up sections and shaft diameters (m)
-    "ds_turbine": 0.70,
-    "ds_compressor": 0.70,
-    "ds_generator": 0.72,
-    "d_thrust": 0.34,
-    "d_coupling": 0.40,
-    "d_exciter": 0.35,
+    # journal bearings at 3600 rpm, film + pedestal in series: vertical direct stiffness
+    # (N/m) and damping (N s/m), horizontal/vertical ratios (horizontal pedestal softer)
+    "k_v_BRG1": 1.5230e+09, "khr_BRG1": 0.1762, "c_v_BRG1": 2.8900e+06, "chr_BRG1": 0.1235,
+    "k_v_BRG2": 1.4450e+09, "khr_BRG2": 0.1848, "c_v_BRG2": 9.8420e+05, "chr_BRG2": 0.8889,
+    "k_v_BRG3": 1.1130e+09, "khr_BRG3": 0.1827, "c_v_BRG3": 2.2270e+06, "chr_BRG3": 0.4373,
+    "k_v_BRG4": 1.9870e+09, "khr_BRG4": 0.4359, "c_v_BRG4": 3.0000e+06, "chr_BRG4": 0.6392,
+    # stiffness outer diameters of the built-up sections (m; bores as the mass sections)
+    "ds_turbine": 0.9491,
+    "ds_combustor": 0.7906,
+    "ds_compressor": 0.84,
+    "ds_generator": 0.7584,
+    # solid shaft diameters (m)
+    "d_thrust": 0.3598,
+    "d_coupling": 0.3372,
+    "d_journal_de": 0.5077,
+    "d_journal_nde": 0.5233,
+    "d_exciter": 0.3153,
+    # lumped masses (kg)
+    "gt_disc_scale": 1,  # multiplies the turbine and compressor stage masses of disks()
+    "m_coupling": 300,
+    "m_ring": 392.4,
+    "m_exciter": 803.6,
+    # element lengths (m): thrust shaft (5 elements BRG2..collar), coupling span (10), exciter (2)
+    "L_thrust": 0.08,
+    "L_coupling": 0.2264,
+    "L_exciter": 0.7587,
 }
 
-# physical bounds of the fit (m): shafts that carry the full ~100 MW torque stay >= 0.30 m
+# physical limits of the fit
 BOUNDS = {
-    "ds_turbine": (0.50, 0.80), "ds_compressor": (0.50, 0.80), "ds_generator": (0.55, 0.85),
-    "d_thrust": (0.30, 0.38), "d_coupling": (0.33, 0.55), "d_exciter": (0.26, 0.40),
+    "k_v": (6.0e8, 2.0e9),  # N/m, large tilting-pad bearing, film + pedestal in series
+    "khr": (0.17, 0.67),  # k_h / k_v: static load on the lower pads + softer horizontal pedestal
+    "c_v": (1.0e5, 3.0e6),  # N s/m
+    "chr": (0.1, 1.0),  # c_h / c_v
+    "ds_turbine": (0.80, 1.00),  # <= 1.00 m hub OD (mass section)
+    "ds_combustor": (0.65, 0.80),  # <= 0.80 m torque tube OD
+    "ds_compressor": (0.80, 1.00),
+    "ds_generator": (0.50, 0.80),  # slotted core: well below the body OD
+    "d_thrust": (0.30, 0.36),  # torque (>= 0.30 m) and a collar face on the 400 mm collar
+    "d_coupling": (0.33, 0.55),
+    "d_journal_de": (0.40, 0.56),
+    "d_journal_nde": (0.36, 0.56),
+    "d_exciter": (0.30, 0.50),
+    "gt_disc_scale": (0.6, 1.5),
+    "m_coupling": (300.0, 1500.0),
+    "m_ring": (300.0, 1200.0),
+    "m_exciter": (800.0, 3000.0),
+    "L_thrust": (0.08, 0.20),
+    "L_coupling": (0.20, 0.40),
+    "L_exciter": (0.60, 1.00),
 }
-BEARINGS = {"BRG1": 3, "BRG2": 17, "BRG3": 32, "BRG4": 39}
+BEARINGS = {"BRG1": 3, "BRG2": 17, "BRG3": 32, "BRG4": 40}
 SPEED_TABLE_RPM = [0.0, 600.0, 1200.0, 1800.0, 2400.0, 3000.0, 3600.0, 4200.0, 4800.0]
 K_SPEED_EXP = -0.3  # k(N) = k_3600 (N/3600)^-0.3 (tilting pads: stiffness falls as S rises)
 C_SPEED_EXP = -0.5  # c(N) = c_3600 (N/3600)^-0.5
 N_FLOOR_RPM = 600.0  # below this the film is not developed: coefficients held at 600 rpm
-COUPLING_BORE = 0.0  # load shaft bore ratio (solid)
-COUPLING_MASS_KG = 600.0  # coupling flanges
 CROSS = 0.02  # tilting-pad cross terms: k_xz = k_zx = 2 % of sqrt(k_xx k_zz)
+BETA_S = 1.6e-5  # Rayleigh beta: 0.5 % structural damping at 100 Hz
+
+# fixed representative geometry (m)
+STUB = [0.25, 0.30, 0.30]  # nodes 0-3, BRG1 journal at node 3
+L_TURBINE = [0.30] * 7  # nodes 3-10, stages at 7..10
+L_COMBUSTOR = [0.55] * 3  # nodes 10-13
+L_COMPRESSOR = [0.55] * 4  # nodes 13-17
+L_GEN_JOURNAL = 0.65  # generator journal + end-winding section at each end
+D_STUB = 0.40
+TURBINE_OD, TURBINE_BORE = 1.00, 0.75
+COMBUSTOR_OD, COMBUSTOR_BORE = 0.80, 0.45
+COMPRESSOR_OD, COMPRESSOR_BORE = 1.00, 0.80
+
+
+def _lengths(p: dict[str, float]) -> dict[str, list[float]]:
+    n_exc = 41 - BEARINGS["BRG4"]
+    n_body = BEARINGS["BRG4"] - 32 - 2
+    lt, lc, le = (round(p[k], 6) for k in ("L_thrust", "L_coupling", "L_exciter"))
+    out = {"thrust": [lt] * 5, "coupling": [lc] * 10, "exciter": [le] * n_exc}
+    fixed = (sum(STUB) + sum(L_TURBINE) + sum(L_COMBUSTOR) + sum(L_COMPRESSOR) + sum(out["thrust"])
+             + sum(out["coupling"]) + sum(out["exciter"]) + 2 * L_GEN_JOURNAL)
+    Lb = round((TOTAL_LENGTH_M - fixed) / n_body, 6)
+    out["body"] = [Lb] * (n_body - 1) + [round(TOTAL_LENGTH_M - fixed - (n_body - 1) * Lb, 6)]
+    return out
 
 
 def sections(p: dict[str, float]) -> list[dict]:
     """Element rows: (label, length, od, id, od_stiff, id_stiff, comment)."""
     rows = []
+    lay = _lengths(p)
 
     def add(label, lengths, od, id_=0.0, ods=None, ids=None, note=""):
         for i, L in enumerate(lengths):
-            rows.append(dict(label=label, L=L, od=od, id=id_, ods=od if ods is None else ods,
+            rows.append(dict(label=label, L=L, od=od, id=id_, ods=od if ods is None else min(ods, od),
                              ids=id_ if ids is None else ids, note=note if i == 0 else ""))
 
-    add("turbine-end shaft", [0.30, 0.35, 0.35], 0.34, note="stub and BRG1 journal (node 3)")
-    add("turbine", [0.30] * 7, 0.80, ods=min(p["ds_turbine"], 0.80),
-        note="bolted disc stack: mass of the full discs, stiffness of the tie-bolt/spigot core")
-    add("combustor", [0.55, 0.55, 0.55], 0.75, 0.45, note="hollow torque tube under the combustors")
-    add("compressor", [0.55] * 4, 0.80, ods=min(p["ds_compressor"], 0.80),
-        note="18-stage disc drum, lumped stage discs at nodes 13..16")
-    add("thrust shaft", [0.12] * 5, p["d_thrust"],
-        note="BRG2 journal (node 17) and the thrust collar 0.6 m outboard (node 22); node 18 same diameter")
-    add("coupling", [0.33] * 10, p["d_coupling"], p["d_coupling"] * COUPLING_BORE,
-        note="load shaft and rigid coupling to the generator")
-    gen_len = 5.47
-    dm = p.get("dm_generator", 0.88)
-    add("generator", [0.55], 0.45, note="generator drive-end journal (BRG3 at node 32)")
-    add("generator", [(gen_len - 1.1) / 5] * 5, dm, ods=min(p["ds_generator"], dm) if dm else p["ds_generator"],
-        note="slotted body: mass diameter incl. copper windings, stiffness of the slotted core")
-    add("generator", [0.55], 0.45, note="generator non-drive-end journal (BRG4 at node 39)")
-    add("exciter", [0.60, 0.60], p["d_exciter"], note="overhung exciter shaft")
+    add("turbine-end shaft", STUB, D_STUB, note="exhaust-end stub and BRG1 journal (node 3)")
+    add("turbine", L_TURBINE, TURBINE_OD, TURBINE_BORE, ods=p["ds_turbine"],
+        note="bolted disc stack: hub annulus mass; stiffness OD of the clamped hub faces (fit)")
+    add("combustor", L_COMBUSTOR, COMBUSTOR_OD, COMBUSTOR_BORE, ods=p["ds_combustor"],
+        note="hollow torque tube under the combustor basket; stiffness OD (fit) for the bolted joints")
+    add("compressor", L_COMPRESSOR, COMPRESSOR_OD, COMPRESSOR_BORE, ods=p["ds_compressor"],
+        note="18-stage disc drum (hub annulus), stage discs lumped at nodes 13..16")
+    add("thrust shaft", lay["thrust"], p["d_thrust"],
+        note="BRG2 journal (node 17) to the thrust collar (node 22); node 18 same diameter")
+    add("coupling", lay["coupling"], p["d_coupling"], note="load shaft and rigid coupling to the generator")
+    dm = p.get("dm_generator", 0.0)
+    add("generator", [L_GEN_JOURNAL], p["d_journal_de"], note="generator drive-end journal (BRG3 at node 32)")
+    add("generator", lay["body"], dm, ods=min(p["ds_generator"], dm) if dm else p["ds_generator"],
+        note="2-pole body: mass diameter from the total mass, stiffness of the slotted core (fit)")
+    add("generator", [L_GEN_JOURNAL], p["d_journal_nde"],
+        note=f"generator non-drive-end journal (BRG4 at node {BEARINGS['BRG4']})")
+    add("exciter", lay["exciter"], p["d_exciter"], note="overhung exciter shaft")
     return rows
 
 
-def disks() -> list[dict]:
-    """Representative lumped discs: mass, radius of gyration (Ip = m r², Id = Ip/2 + small)."""
+def disks(p: dict[str, float]) -> list[dict]:
+    """Representative lumped discs: mass, radius of gyration (Ip = m r_g², Id = Ip/2)."""
     out = []
 
-    def disc(node, m, rg, name):
+    def disc(node, m, rg, name, why):
         Ip = m * rg * rg
-        out.append(dict(node=node, m=m, Ip=Ip, Id=0.5 * Ip, name=name))
+        out.append(dict(node=node, m=m, Ip=Ip, Id=0.5 * Ip, name=name, why=why))
 
+    s = p["gt_disc_scale"]
     # turbine: 4 stages, first stage at node 10 (SPEC), last (longest blades) at node 7
-    for node, m, name in [(10, 900.0, "turbine stage 1"), (9, 1000.0, "turbine stage 2"),
-                          (8, 1150.0, "turbine stage 3"), (7, 1400.0, "turbine stage 4")]:
-        disc(node, m, 0.60, name)
-    # compressor: 18 stages lumped 4-4-5-5 (inlet stages at node 16 have the longest blades)
-    for node, m, name in [(13, 600.0, "compressor stages 15-18"), (14, 700.0, "compressor stages 11-14"),
-                          (15, 850.0, "compressor stages 6-10"), (16, 1000.0, "compressor stages 1-5")]:
-        disc(node, m, 0.50, name)
-    disc(22, 34.5, 0.18, "thrust collar (400 mm OD, 80 mm thick)")
-    disc(26, COUPLING_MASS_KG, 0.35, "coupling flanges + bolts")
-    disc(33, 800.0, 0.45, "generator retaining ring + fan (drive end)")
-    disc(38, 800.0, 0.45, "generator retaining ring + fan (non-drive end)")
-    disc(41, 1100.0, 0.40, "exciter rotor")
+    for node, m, name in [(10, 600.0, "turbine stage 1"), (9, 700.0, "turbine stage 2"),
+                          (8, 800.0, "turbine stage 3"), (7, 900.0, "turbine stage 4")]:
+        disc(node, m * s, 0.70, name, "disc rim + blades outside the 1.0 m hub annulus; mass grows with blade length")
+    # compressor: 18 stages lumped 5-5-4-4 (inlet stages at node 16 have the longest blades)
+    for node, m, name in [(13, 450.0, "compressor stages 15-18"), (14, 500.0, "compressor stages 11-14"),
+                          (15, 600.0, "compressor stages 6-10"), (16, 700.0, "compressor stages 1-5")]:
+        disc(node, m * s, 0.60, name, "disc rims + blades outside the drum annulus, lumped per 4-5 stages")
+    disc(22, 34.5, 0.18, "thrust collar", "400 mm OD, 80 mm thick steel runner (SPEC §3)")
+    disc(26, p["m_coupling"], 0.35, "coupling flanges + bolts", "rigid flanged load coupling (fit)")
+    nb = BEARINGS["BRG4"]
+    disc(33, p["m_ring"], 0.45, "generator retaining ring + fan (drive end)",
+         "end-winding retaining ring and fan hub (fit)")
+    disc(nb - 1, p["m_ring"], 0.45, "generator retaining ring + fan (non-drive end)",
+         "end-winding retaining ring and fan hub (fit)")
+    disc(41, p["m_exciter"], 0.40, "exciter rotor", "brushless exciter armature + rectifier wheel (fit)")
     return out
 
 
@@ -118,10 +196,16 @@ def generator_mass_diameter(p: dict[str, float]) -> float:
     q = dict(p, dm_generator=0.0)
     rows = sections(q)
     fixed = sum(RHO * math.pi / 4 * (r["od"] ** 2 - r["id"] ** 2) * r["L"] for r in rows if r["od"] > 0)
-    fixed += sum(d["m"] for d in disks())
+    fixed += sum(d["m"] for d in disks(p))
     body_len = sum(r["L"] for r in rows if r["od"] == 0.0)
     need = TARGET_MASS_KG - fixed
-    return math.sqrt(need / (RHO * math.pi / 4 * body_len))
+    return math.sqrt(max(need, 1.0) / (RHO * math.pi / 4 * body_len))
+
+
+def bearing_coefficients(p: dict[str, float], name: str) -> tuple[float, float, float, float]:
+    """(k_h, k_v, c_h, c_v) of one bearing at 3600 rpm."""
+    kv, cv = p[f"k_v_{name}"], p[f"c_v_{name}"]
+    return kv * p[f"khr_{name}"], kv, cv * p[f"chr_{name}"], cv
 
 
 def bearing_table(k_h, k_v, c_h, c_v) -> dict[str, list[float]]:
@@ -139,18 +223,27 @@ def bearing_table(k_h, k_v, c_h, c_v) -> dict[str, list[float]]:
 
 
 def _fl(x: float) -> str:
-    return f"{x:.6g}" if abs(x) < 1e4 else f"{x:.5e}"
+    return f"{x:.8g}" if abs(x) < 1e4 else f"{x:.5e}"
+
+
+BEARING_NOTES = {
+    "BRG1": "turbine exhaust-end journal on the exhaust-casing strut support",
+    "BRG2": "compressor inlet-end journal, next to the thrust bearing",
+    "BRG3": "generator drive-end journal on the end-shield pedestal",
+    "BRG4": "generator non-drive-end journal; carries the overhung exciter",
+}
 
 
 def make_toml(p: dict[str, float]) -> str:
     p = dict(p)
     p["dm_generator"] = generator_mass_diameter(p)
+    rows = sections(p)
     L: list[str] = []
     w = L.append
     w("# Representative W501D-class gas turbine + generator rotor (SPEC §1).")
     w("# GENERATED by assets/w501d/build_model.py from its PARAMS (calibrated with --fit);")
-    w("# edit PARAMS there and re-run, or edit this file directly for experiments.")
-    w("# Format reference: docs/model_format.md. SI units; keys carry their unit.")
+    w("# edit PARAMS there and re-run. Format reference: docs/model_format.md. SI units.")
+    w("# Calibration at 3600 rpm without the thrust bearing: `ssv calibration`.")
     w("")
     w("[model]")
     w('name = "W501D-class gas turbine (representative)"')
@@ -163,9 +256,10 @@ def make_toml(p: dict[str, float]) -> str:
     w("")
     w("[damping]")
     w("# Rayleigh structural damping C_d = alpha M + beta K on the lateral DOFs (representative:")
-    w("# ~0.5 % at 100 Hz from beta; alpha 0 so rigid-body motion is undamped structurally).")
+    w(f"# {BETA_S * 2 * math.pi * 100 / 2:.1%} at 100 Hz from beta; alpha 0 so rigid-body motion is "
+      "undamped structurally).")
     w("alpha_1_s = 0.0")
-    w("beta_s = 1.6e-5")
+    w(f"beta_s = {BETA_S:g}")
     w("")
     w("[[materials]]")
     w('name = "rotor steel"     # forged 26NiCrMoV class')
@@ -187,9 +281,11 @@ def make_toml(p: dict[str, float]) -> str:
     w("[shaft]")
     w("# Shaft elements, left (node 0, turbine end) to right (node 41, exciter end).")
     w("# od/id: mass diameters; od_stiff/id_stiff: stiffness diameters (<= mass).")
+    w(f"# Generator body mass diameter {p['dm_generator']:.4f} m is solved so the rotor weighs "
+      f"{TARGET_MASS_KG:.0f} kg.")
     w("elements = [")
     node = 0
-    for r in sections(p):
+    for r in rows:
         if r["note"]:
             w(f"  # --- {r['label']}: {r['note']}")
         items = [f"length_m = {_fl(r['L'])}", f"od_m = {_fl(r['od'])}"]
@@ -205,9 +301,9 @@ def make_toml(p: dict[str, float]) -> str:
     w("]")
     w("")
     w("# Rigid discs: mass and inertia representative (Ip = m r_g^2, Id = Ip/2).")
-    for d in disks():
+    for d in disks(p):
         w("[[disks]]")
-        w(f'name = "{d["name"]}"')
+        w(f'name = "{d["name"]}"   # {d["why"]}')
         w(f"node = {d['node']}")
         w(f"mass_kg = {_fl(d['m'])}")
         w(f"Id_kg_m2 = {_fl(d['Id'])}")
@@ -222,16 +318,20 @@ def make_toml(p: dict[str, float]) -> str:
         w("phase_deg = 0.0")
     w("")
     w("# Tilting-pad journal bearings, linearized; force on shaft f = -K [u,w] - C [u',w'].")
-    w(f"# Direct terms calibrated at 3600 rpm (--fit); speed law k ~ (N/3600)^{K_SPEED_EXP},")
-    w(f"# c ~ (N/3600)^{C_SPEED_EXP}, held below {N_FLOOR_RPM:.0f} rpm; cross k_xz = k_zx = "
-      f"{CROSS:.0%} of sqrt(k_xx k_zz).")
-    w("# Vertical coefficients exceed horizontal ones (static load on the lower pads, SPEC §1).")
+    w("# Effective coefficients of oil film + pedestal in series, calibrated at 3600 rpm (--fit).")
+    w("# Vertical > horizontal: static load on the lower pads and a vertically stiffer pedestal")
+    w("# (the horizontal pedestal compliance dominates k_xx). Speed law k ~ (N/3600)^"
+      f"{K_SPEED_EXP}, c ~ (N/3600)^{C_SPEED_EXP},")
+    w(f"# held below {N_FLOOR_RPM:.0f} rpm; cross k_xz = k_zx = {CROSS:.0%} of sqrt(k_xx k_zz) "
+      "(tilting pads: nearly no cross coupling).")
     for name, nd in BEARINGS.items():
-        t = bearing_table(p[f"k_h_{name}"], p[f"k_v_{name}"], p[f"c_h_{name}"], p[f"c_v_{name}"])
+        kh, kv, ch, cv = bearing_coefficients(p, name)
+        t = bearing_table(kh, kv, ch, cv)
         w("")
         w("[[journal_bearings]]")
-        w(f'name = "{name}"')
+        w(f'name = "{name}"   # {BEARING_NOTES[name]}')
         w(f"node = {nd}")
+        w(f"# at 3600 rpm: k_h {kh:.3g}, k_v {kv:.3g} N/m; c_h {ch:.3g}, c_v {cv:.3g} N s/m")
         w("speed_rpm = [" + ", ".join(f"{s:.0f}" for s in SPEED_TABLE_RPM) + "]")
         for key, unit in (("kxx", "n_m"), ("kxz", "n_m"), ("kzx", "n_m"), ("kzz", "n_m"),
                           ("cxx", "n_s_m"), ("czz", "n_s_m")):
@@ -245,32 +345,76 @@ def write(p: dict[str, float], path: Path = HERE / "rotor.toml") -> Path:
     return path
 
 
-def fit(p0: dict[str, float]) -> dict[str, float]:
-    """Least-squares calibration of PARAMS against SPEC §1 (frequencies, h, static tilt)."""
+# ---------------------------------------------------------------------------- calibration
+N_FIT_MODES = 11
+F_GAP_HZ = 125.0  # mode 12 must lie above this (reference mode 11 + 10 %)
+
+
+def _bound(key: str) -> tuple[float, float]:
+    return BOUNDS[key] if key in BOUNDS else BOUNDS[key.split("_BRG")[0]]
+
+
+def residuals(model_path: Path, h_weight: float = 0.3) -> "np.ndarray":
+    """Smooth calibration residuals of a model file (see module docstring)."""
+    import numpy as np
+
+    from solver.calibration import REFERENCE_COLLAR_ROTATION_RAD, REFERENCE_MODES, node_regions
+    from solver.fe.assembly import assemble_structure, linear_system
+    from solver.fe.static import static_deflection
+    from solver.linear.modal import modal_analysis, region_shares
+    from solver.model.rotor import load_rotor
+
+    def ramp(x):  # smooth hinge: 0 for x <= 0
+        return np.where(x > 0, x, 0.0)
+
+    model = load_rotor(model_path)
+    st = assemble_structure(model)
+    modes = modal_analysis(linear_system(model, structure=st), n_modes=N_FIT_MODES + 1)
+    regions = node_regions(model)
+    r = []
+    for k, ref in enumerate(REFERENCE_MODES):
+        f = modes.frequency_hz[k]
+        r.append(np.log(f / ref.frequency_hz) / ref.tolerance)
+        eh, ev = modes.energy_share[k, 0], modes.energy_share[k, 1]
+        sh = eh / (eh + ev)
+        want = sh if ref.direction == "horizontal" else 1.0 - sh
+        r.append(ramp(0.75 - want) / 0.15)
+        if ref.region is not None:
+            s = region_shares(modes.shapes[k], st.M, regions)
+            other = max(v for g, v in s.items() if g != ref.region)
+            r.append(ramp(other - s.get(ref.region, 0.0) + 0.1) / 0.2)
+        r.append(h_weight * (modes.h[k] - ref.h) / 0.05)
+    r.append(ramp(np.log(F_GAP_HZ / modes.frequency_hz[N_FIT_MODES])) / 0.05)
+    sr = static_deflection(model, st)
+    rot = np.hypot(sr.theta_rad, sr.psi_rad)
+    r.append(np.log(rot[22] / REFERENCE_COLLAR_ROTATION_RAD[22]) / 0.05)
+    r.append(0.3 * np.log(rot[18] / REFERENCE_COLLAR_ROTATION_RAD[18]) / 0.1)
+    return np.array(r, float)
+
+
+def fit(p0: dict[str, float], max_nfev: int = 400, verbose: int = 1) -> dict[str, float]:
+    """Least-squares calibration of PARAMS against SPEC §1 (frequencies, shapes, h, static tilt)."""
     import tempfile
 
     import numpy as np
     from scipy.optimize import least_squares
 
     sys.path.insert(0, str(HERE.parent.parent))
-    from solver.calibration import calibration_residuals
-
     keys = list(p0)
-    x0 = np.log([p0[k] for k in keys])
+    lo = np.log([_bound(k)[0] for k in keys])
+    hi = np.log([_bound(k)[1] for k in keys])
+    x0 = np.clip(np.log([p0[k] for k in keys]), lo + 1e-9, hi - 1e-9)
 
     def resid(x):
         p = dict(zip(keys, np.exp(x), strict=True))
         with tempfile.TemporaryDirectory() as d:
             f = Path(d) / "rotor.toml"
             f.write_text(make_toml(p).replace('bearing_file = "thrust_bearing.toml"', ""))
-            r = calibration_residuals(f)
-        reg = 0.05 * (x - x0)  # stay near the representative start
-        return np.concatenate([r, reg])
+            r = residuals(f)
+        return np.concatenate([r, 0.03 * (x - x0)])  # weak pull towards the representative start
 
-    lo = np.log([BOUNDS.get(k, (p0[k] / 5, p0[k] * 5))[0] for k in keys])
-    hi = np.log([BOUNDS.get(k, (p0[k] / 5, p0[k] * 5))[1] for k in keys])
-    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-    sol = least_squares(resid, x0, bounds=(lo, hi), x_scale=1.0, diff_step=2e-2, max_nfev=300, verbose=1)
+    sol = least_squares(resid, x0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-2, max_nfev=max_nfev,
+                        verbose=verbose)
     return {k: float(f"{v:.4g}") for k, v in zip(keys, np.exp(sol.x), strict=True)}
 
 

@@ -1,0 +1,291 @@
+"""``ssv thrust``, ``ssv thrust-curve``, ``ssv thrust-calibration``: the Reynolds thrust bearing.
+
+Options take um, rpm and kN at the edge; JSON output is SI (m, N, N m, rad, Pa).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from solver.cli.common import (
+    add_model_arg,
+    add_output_args,
+    emit_json,
+    format_table,
+    model_path,
+    plot_dir,
+)
+
+DEFAULT_SPEED_RPM = 3600.0  # fallback when no rotor model gives the speed
+RPM = 2.0 * math.pi / 60.0
+_SPEED_HELP = (
+    "runner speed in rpm (default: the rotor model's operating speed, "
+    f"load_rotor(model).speed_rad_s; {DEFAULT_SPEED_RPM:.0f} rpm when no rotor model is found)"
+)
+
+
+def _thrust_file(model: Path) -> Path:
+    """The thrust-bearing file of a model directory, rotor file or thrust file."""
+    if model.is_dir():
+        return model / "thrust_bearing.toml"
+    if model.name == "thrust_bearing.toml" or model.suffix != ".toml":
+        return model
+    try:
+        from solver.model.rotor import load_rotor
+    except ImportError:
+        return model.parent / "thrust_bearing.toml"
+    rotor = load_rotor(model)
+    path = getattr(rotor, "thrust_bearing_path", None)
+    return Path(path) if path else model.parent / "thrust_bearing.toml"
+
+
+def _speed_rad_s(args, model: Path) -> float:
+    if args.speed_rpm is not None:
+        return args.speed_rpm * RPM
+    try:
+        from solver.model.rotor import load_rotor, resolve_rotor_file
+    except ImportError:
+        return DEFAULT_SPEED_RPM * RPM
+    rotor_file = resolve_rotor_file(model) if model.suffix != ".toml" or model.is_dir() else model
+    if model.name == "thrust_bearing.toml":
+        rotor_file = model.parent / "rotor.toml"
+    if not Path(rotor_file).is_file():
+        return DEFAULT_SPEED_RPM * RPM
+    return float(load_rotor(rotor_file).speed_rad_s)
+
+
+def _spec(args):
+    from solver.thrust import load_thrust_bearing
+
+    model = model_path(args)
+    spec = load_thrust_bearing(_thrust_file(model))
+    if getattr(args, "viscosity", None) is not None:
+        spec = spec.with_viscosity(args.viscosity)
+    if getattr(args, "grid", None) is not None:
+        spec = spec.with_grid(*args.grid)
+    return spec, _speed_rad_s(args, model)
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    add_model_arg(p)
+    p.add_argument("--speed-rpm", type=float, default=None, help=_SPEED_HELP)
+    p.add_argument(
+        "--viscosity",
+        type=float,
+        default=None,
+        metavar="PA_S",
+        help="fixed oil viscosity in Pa s (isothermal; default: the model's oil)",
+    )
+    p.add_argument(
+        "--grid",
+        type=int,
+        nargs=2,
+        metavar=("NR", "NT"),
+        default=None,
+        help="radial and circumferential intervals per pad (default: model file)",
+    )
+    add_output_args(p)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "thrust",
+        help="thrust-bearing forces, moments and pads at one collar state",
+        description="Evaluate the double-acting tilting-pad thrust bearing (Reynolds "
+        "equation, pads in tilt equilibrium) at a collar state.",
+    )
+    p.add_argument("--y-um", type=float, default=0.0, help="axial collar position y, um")
+    p.add_argument("--theta", type=float, default=0.0, help="collar tilt theta about x, rad")
+    p.add_argument("--psi", type=float, default=0.0, help="collar tilt psi about z, rad")
+    p.add_argument("--ydot", type=float, default=0.0, help="axial velocity, m/s")
+    p.add_argument("--thetadot", type=float, default=0.0, help="tilt rate about x, rad/s")
+    p.add_argument("--psidot", type=float, default=0.0, help="tilt rate about z, rad/s")
+    _common(p)
+    p.set_defaults(func=cmd_thrust)
+
+    c = sub.add_parser(
+        "thrust-curve",
+        help="static equilibrium y, S-curve, K and C versus static load (-200..+50 kN)",
+    )
+    c.add_argument("--tilt-rad", type=float, default=0.0, help="collar tilt theta, rad")
+    c.add_argument("--psi-rad", type=float, default=0.0, help="collar tilt psi, rad")
+    c.add_argument("--loads-kn", type=float, nargs="+", default=None,
+                   help="static loads in kN (default: 26 loads from -200 to +50)")  # fmt: skip
+    _common(c)
+    c.set_defaults(func=cmd_curve)
+
+    k = sub.add_parser(
+        "thrust-calibration",
+        help="thrust-bearing model versus the reference calibration targets (SPEC §3)",
+    )
+    _common(k)
+    k.set_defaults(func=cmd_calibration)
+
+
+def cmd_thrust(args) -> int:
+    from solver.thrust import evaluate
+
+    spec, omega = _spec(args)
+    state = [args.y_um * 1e-6, args.theta, args.psi, args.ydot, args.thetadot, args.psidot]
+    want_plot = args.plot is not None
+    r = evaluate(spec, state, omega, fields=want_plot)
+    pads = [
+        {
+            "side": s,
+            "index": int(i),
+            "tilt_rad": float(b),
+            "load_n": float(w),
+            "min_film_m": float(h),
+            "pivot_film_m": float(hp),
+            "converged": bool(c),
+        }
+        for s, i, b, w, h, hp, c in zip(
+            r.pad_side,
+            r.pad_index,
+            r.tilt_rad,
+            r.load_n,
+            r.pad_min_film_m,
+            r.pivot_film_m,
+            r.pad_converged,
+            strict=True,
+        )  # fmt: skip
+    ]
+    files = []
+    if want_plot:
+        from solver.plots.thrust import plot_state
+
+        files = [str(f) for f in plot_state(r, plot_dir(args))]
+    if args.json:
+        emit_json(
+            {
+                "fy_n": r.fy_n,
+                "mx_nm": r.mx_nm,
+                "mz_nm": r.mz_nm,
+                "failed": r.failed,
+                "status": r.status,
+                "message": r.message,
+                "min_film_m": r.min_film_m,
+                "state": dict(
+                    zip(
+                        (
+                            "y_m",
+                            "theta_rad",
+                            "psi_rad",
+                            "ydot_m_s",
+                            "thetadot_rad_s",
+                            "psidot_rad_s",
+                        ),
+                        r.state.tolist(),
+                        strict=True,
+                    )
+                ),  # fmt: skip
+                "speed_rad_s": omega,
+                "reynolds_solves": r.reynolds_solves,
+                "newton_iterations": r.newton_iterations,
+                "pads": pads,
+                "plots": files,
+            }
+        )
+        return 1 if not np.isfinite(r.fy_n) else 0
+    print(f"thrust bearing at y = {args.y_um:.2f} um, theta = {args.theta:.3e} rad, "
+          f"psi = {args.psi:.3e} rad, {omega / RPM:.0f} rpm ({spec.source})")  # fmt: skip
+    print(f"  F_y = {r.fy_n / 1e3:.4f} kN   M_x = {r.mx_nm:.3f} N m   M_z = {r.mz_nm:.3f} N m")
+    print(f"  min film = {r.min_film_m * 1e6:.2f} um   status: {r.status}"
+          + ("  FAILED: " + r.message if r.failed else ""))  # fmt: skip
+    rows = [
+        [d["side"], d["index"], d["tilt_rad"] * 1e3, d["load_n"] / 1e3,
+         d["min_film_m"] * 1e6, d["pivot_film_m"] * 1e6, "yes" if d["converged"] else "NO"]
+        for d in pads
+    ]  # fmt: skip
+    print(format_table(["side", "pad", "tilt mrad", "load kN", "h_min um", "h_pivot um",
+                        "conv"], rows))  # fmt: skip
+    for f in files:
+        print(f"  wrote {f}")
+    return 1 if not np.isfinite(r.fy_n) else 0
+
+
+def cmd_curve(args) -> int:
+    from solver.thrust import load_curve
+
+    spec, omega = _spec(args)
+    loads = None if args.loads_kn is None else np.asarray(args.loads_kn) * 1e3
+    cur = load_curve(spec, omega, loads, args.tilt_rad, args.psi_rad)
+    files = []
+    if args.plot is not None:
+        from solver.plots.thrust import plot_curve
+
+        files = [str(f) for f in plot_curve(cur, plot_dir(args))]
+    if args.json:
+        emit_json(
+            {
+                "theta_rad": cur.theta_rad,
+                "psi_rad": cur.psi_rad,
+                "speed_rad_s": omega,
+                "coordinates": ["theta", "psi", "y"],
+                "convention": "F = F0 - K dq - C qdot, rows (M_x, M_z, F_y)",
+                "points": [
+                    {
+                        "load_n": p.load_n,
+                        "y_m": p.y_m,
+                        "K": p.K,
+                        "C": p.C,
+                        "forces": p.forces,
+                        "min_film_m": p.min_film_m,
+                        "axial_frequency_hz": p.axial_frequency_hz,
+                        "axial_damping_ratio": p.axial_damping_ratio,
+                        "status": p.status,
+                    }
+                    for p in cur.points
+                ],
+                "evaluations": cur.evaluations,
+                "reynolds_solves": cur.reynolds_solves,
+                "plots": files,
+            }
+        )
+        return 0
+    rows = [
+        [p.load_n / 1e3, p.y_m * 1e6, p.min_film_m * 1e6, p.K[2, 2], p.C[2, 2], p.K[0, 0],
+         p.C[0, 0], p.axial_frequency_hz, p.status]
+        for p in cur.points
+    ]  # fmt: skip
+    print(f"thrust-bearing equilibria, tilt {args.tilt_rad:.2e} rad, {omega / RPM:.0f} rpm")
+    print(format_table(["load kN", "y um", "h_min um", "K_yy N/m", "C_yy N s/m",
+                        "K_thth N m/rad", "C_thth", "f_axial Hz", "status"], rows))  # fmt: skip
+    for f in files:
+        print(f"  wrote {f}")
+    return 0
+
+
+def cmd_calibration(args) -> int:
+    from solver.thrust.calibration import calibration_report, format_report
+
+    spec, omega = _spec(args)
+    rep = calibration_report(spec, omega)
+    if args.json:
+        emit_json(
+            {
+                "speed_rad_s": omega,
+                "all_ok": rep.all_ok,
+                "rows": [
+                    {
+                        "quantity": r.quantity,
+                        "unit": r.unit,
+                        "model": r.model,
+                        "reference": r.reference,
+                        "low": r.low,
+                        "high": r.high,
+                        "ok": r.ok,
+                    }
+                    for r in rep.rows
+                ],  # fmt: skip
+            }
+        )
+    else:
+        print(f"thrust-bearing calibration ({spec.source}, {omega / RPM:.0f} rpm)")
+        print(format_table(["quantity", "unit", "model", "reference", "band", ""],
+                           format_report(rep)))  # fmt: skip
+    return 0 if rep.all_ok else 1

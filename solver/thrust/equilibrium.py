@@ -1,0 +1,276 @@
+"""Static axial equilibrium, linearized 3x3 coefficients, and curves versus static load.
+
+Static equilibrium (SPEC §3): for a static axial load ``F_s`` on the rotor (negative =
+toward -y, pressing the collar onto the direct pads) and a collar tilt (theta, psi), find y
+with ``F_y(y, theta, psi) + F_s = 0``. ``F_y`` decreases monotonically with y (the direct
+film opens, the reverse film closes), so the root is unique; it is bracketed and found by
+Brent's method, starting from the aligned-pad similarity estimate
+``F_y ~ C_D/(cl/2 + y)^2 - C_R/(cl/2 - y)^2``.
+
+Linearization: generalized coordinates ``q = (theta, psi, y)`` and loads
+``Q = (M_x, M_z, F_y)``; about an equilibrium ``Q = Q0 - K dq - C qdot`` with
+``K_ij = -dQ_i/dq_j``, ``C_ij = -dQ_i/dqdot_j``, all nine terms by central differences.
+The pads re-equilibrate at every perturbed state (tilt-relaxed coefficients; the pads are
+quasi-static, no betadot). Steps: ``DY_STEP`` in y, the same collar-edge displacement in
+the tilts (``DY_STEP / R_collar``), ``DV_STEP`` in ydot and ``DV_STEP / R_collar`` in the
+tilt rates. With films of 30-300 um the truncation error is (0.5 um / h)^2 < 3e-4
+relative; pressures are linear in the rates except where the cavitated set changes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from solver.thrust import bearing, pad
+from solver.thrust.spec import ThrustBearingSpec
+
+DY_STEP = 0.5e-6  # m, central-difference step in y (and collar-edge motion for tilts)
+DV_STEP = 1e-4  # m/s, central-difference step in ydot (and collar-edge speed for rates)
+Y_XTOL = 1e-10  # m, equilibrium tolerance on y
+BRACKET_START = 2e-6  # m, half-width of the first bracket about the similarity estimate
+REFERENCE_ROTOR_MASS_KG = 48_758.0  # SPEC §1: total rotor mass, the axial inertia
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """Static equilibrium at one load and tilt."""
+
+    load_n: float
+    theta_rad: float
+    psi_rad: float
+    y_m: float
+    result: bearing.BearingResult | None  # bearing state at the root
+    status: str  # "ok", "failed" (root is a FAILED state), "no_root"
+    message: str
+    evaluations: int
+    reynolds_solves: int
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """K and C (3x3 over theta, psi, y; rows M_x, M_z, F_y) about a state."""
+
+    q0: np.ndarray  # (theta, psi, y)
+    forces0: np.ndarray  # (M_x, M_z, F_y)
+    K: np.ndarray  # N/m, N/rad, N m/m, N m/rad
+    C: np.ndarray
+    failed: bool
+    evaluations: int
+    reynolds_solves: int
+
+
+def side_constants(spec: ThrustBearingSpec, omega_rad_s: float) -> tuple[float, float]:
+    """``C_side = W h_pivot^2`` (N m^2) of each side with aligned pads (exact similarity)."""
+    out = []
+    for side in spec.sides:
+        grid = bearing.side_grid(spec, side)
+        h = np.array([0.5 * spec.clearance_m])
+        z = np.zeros(1)
+        sol = pad.solve_pads(grid, (h, z, z, z, z, z), omega_rad_s, spec.oil.viscosity_along_arc)
+        out.append(float(side.n_pads * sol.load[0] * h[0] ** 2))
+    return out[0], out[1]
+
+
+def similarity_y(spec: ThrustBearingSpec, omega_rad_s: float, load_n: float) -> float:
+    """Equilibrium y of the aligned bearing from the similarity law (a first guess)."""
+    cd, cr = side_constants(spec, omega_rad_s)
+    half = 0.5 * spec.clearance_m
+    f = lambda y: cd / (half + y) ** 2 - cr / (half - y) ** 2 + load_n  # noqa: E731
+    e = 1e-3 * half
+    return float(brentq(f, -half + e, half - e, xtol=1e-12))
+
+
+def static_equilibrium(
+    spec: ThrustBearingSpec,
+    load_n: float,
+    omega_rad_s: float,
+    theta_rad: float = 0.0,
+    psi_rad: float = 0.0,
+    *,
+    y_guess: float | None = None,
+    beta0=None,
+) -> Equilibrium:
+    """Axial position y (m) where ``F_y(y, theta, psi) + load_n = 0``."""
+    half = 0.5 * spec.clearance_m
+    edge = spec.collar_outer_radius_m * math.hypot(theta_rad, psi_rad)
+    y_max = half - edge - 0.5 * spec.failure_film_m  # beyond: no film at the collar edge
+    count = [0, 0]
+    last = {"beta": beta0, "res": None}
+
+    def g(y: float) -> float:
+        r = bearing.evaluate(spec, [y, theta_rad, psi_rad], omega_rad_s, beta0=last["beta"])
+        count[0] += 1
+        count[1] += r.reynolds_solves
+        if np.isfinite(r.fy_n):
+            last["beta"] = r.tilt_rad
+        return r.fy_n + load_n
+
+    y0 = similarity_y(spec, omega_rad_s, load_n) if y_guess is None else y_guess
+    y0 = float(np.clip(y0, -y_max * 0.999, y_max * 0.999))
+    w = BRACKET_START
+    a, b = max(y0 - w, -y_max), min(y0 + w, y_max)
+    ga, gb = g(a), g(b)
+    while np.isfinite(ga) and np.isfinite(gb) and ga * gb > 0:
+        w *= 4.0
+        if ga < 0:  # root below a (g decreases with y)
+            if a <= -y_max:
+                break
+            b, gb = a, ga
+            a = max(y0 - w, -y_max)
+            ga = g(a)
+        else:
+            if b >= y_max:
+                break
+            a, ga = b, gb
+            b = min(y0 + w, y_max)
+            gb = g(b)
+    if not (np.isfinite(ga) and np.isfinite(gb)) or ga * gb > 0:
+        return Equilibrium(
+            load_n, theta_rad, psi_rad, math.nan, None, "no_root",
+            f"no equilibrium for {load_n / 1e3:.1f} kN inside |y| < {y_max * 1e6:.1f} um",
+            count[0], count[1],
+        )  # fmt: skip
+    y = float(brentq(g, a, b, xtol=Y_XTOL, rtol=1e-12))
+    res = bearing.evaluate(spec, [y, theta_rad, psi_rad], omega_rad_s, beta0=last["beta"])
+    count[0] += 1
+    count[1] += res.reynolds_solves
+    status = "failed" if res.failed else "ok"
+    return Equilibrium(load_n, theta_rad, psi_rad, y, res, status, res.message, count[0], count[1])
+
+
+def _q_to_state(q, qd) -> np.ndarray:
+    th, ps, y = q
+    thd, psd, yd = qd
+    return np.array([y, th, ps, yd, thd, psd])
+
+
+def _loads(r: bearing.BearingResult) -> np.ndarray:
+    return np.array([r.mx_nm, r.mz_nm, r.fy_n])
+
+
+def linearize(
+    spec: ThrustBearingSpec,
+    y_m: float,
+    omega_rad_s: float,
+    theta_rad: float = 0.0,
+    psi_rad: float = 0.0,
+    *,
+    beta0=None,
+) -> Linearization:
+    """Full 3x3 K and C over (theta, psi, y) about a static state, by central differences."""
+    q0 = np.array([theta_rad, psi_rad, y_m])
+    base = bearing.evaluate(spec, _q_to_state(q0, np.zeros(3)), omega_rad_s, beta0=beta0)
+    b0 = base.tilt_rad
+    R = spec.collar_outer_radius_m
+    dq = np.array([DY_STEP / R, DY_STEP / R, DY_STEP])
+    dv = np.array([DV_STEP / R, DV_STEP / R, DV_STEP])
+    K = np.zeros((3, 3))
+    C = np.zeros((3, 3))
+    failed = base.failed
+    solves = base.reynolds_solves
+    n = 1
+    for j in range(3):
+        for M, step, which in ((K, dq, "q"), (C, dv, "v")):
+            e = np.zeros(3)
+            e[j] = step[j]
+            vals = []
+            for sgn in (1.0, -1.0):
+                if which == "q":
+                    st = _q_to_state(q0 + sgn * e, np.zeros(3))
+                else:
+                    st = _q_to_state(q0, sgn * e)
+                r = bearing.evaluate(spec, st, omega_rad_s, beta0=b0)
+                failed |= r.failed
+                solves += r.reynolds_solves
+                n += 1
+                vals.append(_loads(r))
+            M[:, j] = -(vals[0] - vals[1]) / (2.0 * step[j])
+    return Linearization(q0, _loads(base), K, C, bool(failed), n, solves)
+
+
+def axial_frequency(k_yy: float, c_yy: float, mass_kg: float = REFERENCE_ROTOR_MASS_KG):
+    """Damped frequency (Hz) and damping ratio of ``m yddot + c ydot + k y = 0``.
+
+    Returns (f_d, zeta, f_n); f_d is 0 when overdamped."""
+    wn = math.sqrt(max(k_yy, 0.0) / mass_kg)
+    zeta = c_yy / (2.0 * mass_kg * wn) if wn > 0 else math.inf
+    wd = wn * math.sqrt(max(1.0 - zeta**2, 0.0))
+    return wd / (2 * math.pi), zeta, wn / (2 * math.pi)
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    load_n: float
+    y_m: float
+    K: np.ndarray
+    C: np.ndarray
+    forces: np.ndarray  # (M_x, M_z, F_y) at the equilibrium
+    min_film_m: float
+    axial_frequency_hz: float
+    axial_damping_ratio: float
+    status: str
+
+
+@dataclass(frozen=True)
+class LoadCurve:
+    """Equilibria and coefficients versus static load (S-curve)."""
+
+    theta_rad: float
+    psi_rad: float
+    omega_rad_s: float
+    points: tuple[CurvePoint, ...]
+    evaluations: int
+    reynolds_solves: int
+
+    def array(self, name: str) -> np.ndarray:
+        return np.array([getattr(p, name) for p in self.points])
+
+
+def default_loads_n(n: int = 26) -> np.ndarray:
+    """Static loads from -200 kN to +50 kN (SPEC §4), N."""
+    return np.linspace(-200e3, 50e3, n)
+
+
+def load_curve(
+    spec: ThrustBearingSpec,
+    omega_rad_s: float,
+    loads_n=None,
+    theta_rad: float = 0.0,
+    psi_rad: float = 0.0,
+    *,
+    coefficients: bool = True,
+    mass_kg: float = REFERENCE_ROTOR_MASS_KG,
+) -> LoadCurve:
+    """Equilibrium y (and K, C when ``coefficients``) at each static load (N)."""
+    loads = default_loads_n() if loads_n is None else np.asarray(loads_n, float)
+    pts = []
+    nev = nsol = 0
+    beta = None
+    for f in loads:
+        eq = static_equilibrium(spec, float(f), omega_rad_s, theta_rad, psi_rad, beta0=beta)
+        nev += eq.evaluations
+        nsol += eq.reynolds_solves
+        K = np.full((3, 3), np.nan)
+        C = np.full((3, 3), np.nan)
+        forces = np.full(3, np.nan)
+        hmin = math.nan
+        status = eq.status
+        if eq.result is not None:
+            beta = eq.result.tilt_rad
+            forces = _loads(eq.result)
+            hmin = eq.result.min_film_m
+            if coefficients:
+                lin = linearize(spec, eq.y_m, omega_rad_s, theta_rad, psi_rad, beta0=beta)
+                K, C = lin.K, lin.C
+                nev += lin.evaluations
+                nsol += lin.reynolds_solves
+                if lin.failed and status == "ok":
+                    status = "failed"
+        fd, zeta, _ = axial_frequency(K[2, 2], C[2, 2], mass_kg) if coefficients else (
+            math.nan, math.nan, math.nan)  # fmt: skip
+        pts.append(CurvePoint(float(f), eq.y_m, K, C, forces, hmin, fd, zeta, status))
+    return LoadCurve(theta_rad, psi_rad, omega_rad_s, tuple(pts), nev, nsol)
