@@ -103,7 +103,58 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_coupled_args(p: argparse.ArgumentParser) -> None:
-    """Hook for the coupled (thrust bearing) options added by later modules."""
+    """Options that switch an analysis to the coupled rotor + thrust-bearing model."""
+    p.add_argument(
+        "--load-kn",
+        type=float,
+        default=None,
+        help="static axial load in kN (negative toward -y, the direct side): analyse "
+        "the coupled model linearized at its equilibrium (default: thrust-free)",
+    )
+    p.add_argument(
+        "--collar-node",
+        type=int,
+        default=None,
+        help="move the thrust collar to another node (reference alternative: 18)",
+    )
+
+
+def _system(args, model, speed):
+    """(linear system, coupled load point or None) for the modes/frf commands."""
+    from solver.fe.assembly import linear_system
+
+    if args.load_kn is None:
+        if args.collar_node is not None:
+            raise ValueError(
+                "--collar-node needs --load-kn (it only matters with the thrust bearing)"
+            )
+        return linear_system(model, speed), None
+    from solver.coupled import analyze_load, load_machine
+
+    machine = load_machine(model_path(args), collar_node=args.collar_node)
+    point = analyze_load(machine, args.load_kn * 1e3, speed_rad_s=speed, n_modes=args_n_modes(args))
+    return point.system, point
+
+
+def args_n_modes(args) -> int:
+    return getattr(args, "n_modes", 12) or 12
+
+
+def _equilibrium_json(eq) -> dict:
+    return {
+        "load_n": eq.load_n,
+        "y_m": eq.y_m,
+        "theta_rad": eq.theta_rad,
+        "psi_rad": eq.psi_rad,
+        "mx_nm": eq.mx_nm,
+        "mz_nm": eq.mz_nm,
+        "fy_n": eq.fy_n,
+        "min_film_m": eq.bearing.min_film_m,
+        "reactions": [
+            {"bearing": n, "fx_n": f[0], "fz_n": f[1]}
+            for n, f in zip(eq.bearing_names, eq.reactions_n, strict=True)
+        ],
+    }
 
 
 def _speed(args, model) -> float:
@@ -208,14 +259,14 @@ def _shape_json(modes, k, normalize: str):
 
 
 def cmd_modes(args) -> int:
-    from solver.fe.assembly import assemble_structure, linear_system
+    from solver.fe.assembly import assemble_structure
     from solver.linear.modal import modal_analysis
     from solver.model.rotor import node_labels
 
     model = load_rotor(model_path(args))
     speed = _speed(args, model)
     st = assemble_structure(model)
-    sys_ = linear_system(model, speed, st)
+    sys_, point = _system(args, model, speed)
     modes = modal_analysis(sys_, n_modes=args.n_modes, fmax_hz=args.fmax_hz)
     rows = _mode_rows(modes, node_labels(model), st.M)
     if args.shapes:
@@ -227,9 +278,22 @@ def cmd_modes(args) -> int:
         for f in plot_mode_shapes(model, modes, d, normalize=args.normalize):
             print(f"wrote {f}")
     if args.json:
-        emit_json({"speed_rad_s": speed, "thrust_bearing": False, "modes": rows})
+        out = {"speed_rad_s": speed, "thrust_bearing": point is not None, "modes": rows}
+        if point is not None:
+            out["equilibrium"] = _equilibrium_json(point.equilibrium)
+            out["axial_mode"] = int(np.argmax(modes.axial_participation)) + 1
+        emit_json(out)
         return 0
-    print(f"{model.name}: damped modes at {speed / RPM:.0f} rpm (thrust bearing absent)")
+    if point is None:
+        print(f"{model.name}: damped modes at {speed / RPM:.0f} rpm (thrust bearing absent)")
+    else:
+        eq = point.equilibrium
+        collar = model.collar_node if args.collar_node is None else args.collar_node
+        print(
+            f"{model.name}: coupled modes at {speed / RPM:.0f} rpm, static axial load "
+            f"{eq.load_n / 1e3:.1f} kN (collar node {collar}: "
+            f"y = {eq.y_m * 1e6:.2f} um, theta = {eq.theta_rad:.3e} rad, M_x = {eq.mx_nm:.1f} N m)"
+        )
     print(
         format_table(
             ["#", "f [Hz]", "h", "direction", "whirl", "axial", "region"],
@@ -468,7 +532,7 @@ def cmd_static(args) -> int:
 
 
 def cmd_frf(args) -> int:
-    from solver.fe.assembly import linear_system, parse_dof
+    from solver.fe.assembly import parse_dof
     from solver.linear.harmonic import frf
 
     model = load_rotor(model_path(args))
@@ -479,7 +543,8 @@ def cmd_frf(args) -> int:
     out_txt = args.out_dof or args.in_dof
     i_out = parse_dof(model, out_txt)
     f = np.linspace(args.fmin_hz, args.fmax_hz, args.n_freq)
-    res = frf(linear_system(model, speed), i_in, i_out, f)
+    sys_, point = _system(args, model, speed)
+    res = frf(sys_, i_in, i_out, f)
     amp = res.amplitude(0)
     from scipy.signal import find_peaks
 
@@ -489,20 +554,23 @@ def cmd_frf(args) -> int:
 
         print(f"wrote {plot_frf(res, f'{out_txt} / {args.in_dof}', d)}")
     if args.json:
-        emit_json(
-            {
-                "input": args.in_dof,
-                "output": out_txt,
-                "speed_rad_s": speed,
-                "frequency_hz": f,
-                "amplitude": amp,
-                "phase_rad": res.phase_unwrapped_rad(0),
-                "peaks_hz": f[pk],
-            }
-        )
+        out = {
+            "input": args.in_dof,
+            "output": out_txt,
+            "speed_rad_s": speed,
+            "frequency_hz": f,
+            "amplitude": amp,
+            "phase_rad": res.phase_unwrapped_rad(0),
+            "peaks_hz": f[pk],
+            "thrust_bearing": point is not None,
+        }
+        if point is not None:
+            out["equilibrium"] = _equilibrium_json(point.equilibrium)
+        emit_json(out)
         return 0
+    where = "thrust-free" if point is None else f"coupled, static load {args.load_kn:.1f} kN"
     print(
-        f"{model.name}: FRF {out_txt} / {args.in_dof} at {speed / RPM:.0f} rpm, "
+        f"{model.name}: FRF {out_txt} / {args.in_dof} at {speed / RPM:.0f} rpm ({where}), "
         f"{f[0]:.1f}..{f[-1]:.1f} Hz (receptance, SI)"
     )
     print(

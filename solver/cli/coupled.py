@@ -1,0 +1,247 @@
+"""``ssv equilibrium`` and ``ssv load-sweep``: the coupled rotor + thrust bearing (SPEC §4).
+
+(``ssv modes --load-kn`` and ``ssv frf --load-kn`` live with the other rotor analyses.)
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from tqdm import tqdm
+
+from solver.cli.common import (
+    add_model_arg,
+    add_output_args,
+    emit_json,
+    format_table,
+    model_path,
+    plot_dir,
+)
+from solver.model.rotor import RPM
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("equilibrium", help="coupled static equilibrium at a static axial load")
+    add_model_arg(p)
+    add_output_args(p)
+    p.add_argument(
+        "--load-kn",
+        type=float,
+        required=True,
+        help="static axial load, kN (negative toward -y: the direct side carries it)",
+    )
+    p.add_argument(
+        "--collar-node", type=int, default=None, help="thrust collar node (default: model's)"
+    )
+    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    p.set_defaults(func=cmd_equilibrium)
+
+    p = sub.add_parser(
+        "load-sweep", help="equilibrium, K/C, coupled modes versus static axial load"
+    )
+    add_model_arg(p)
+    add_output_args(p)
+    p.add_argument("--load-min-kn", type=float, default=-200.0)
+    p.add_argument("--load-max-kn", type=float, default=50.0)
+    p.add_argument("--n-loads", type=int, default=31, help="number of loads (default 31)")
+    p.add_argument("--n-modes", type=int, default=12, help="tracked modes (default 12)")
+    p.add_argument(
+        "--collar-node", type=int, default=None, help="thrust collar node (default: model's)"
+    )
+    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    p.set_defaults(func=cmd_load_sweep)
+
+
+def _machine(args):
+    from solver.coupled import load_machine
+
+    return load_machine(model_path(args), collar_node=args.collar_node)
+
+
+def _speed(args, machine) -> float:
+    return machine.rotor.speed_rad_s if args.speed_rpm is None else args.speed_rpm * RPM
+
+
+def cmd_equilibrium(args) -> int:
+    from solver.cli.rotor import _equilibrium_json
+    from solver.coupled import coupled_equilibrium, hinged_context
+
+    m = _machine(args)
+    ctx = hinged_context(m)
+    eq = coupled_equilibrium(m, args.load_kn * 1e3, speed_rad_s=_speed(args, m), context=ctx)
+    a, b = ctx.collar_dofs
+    free_rot = ctx.q0[[a, b]]
+    if (d := plot_dir(args)) is not None:
+        from solver.plots.coupled import plot_equilibrium_line
+
+        print(f"wrote {plot_equilibrium_line(m, eq, ctx.q0, d)}")
+    if args.json:
+        out = _equilibrium_json(eq)
+        out.update(
+            {
+                "collar_node": m.collar_node,
+                "thrust_free_theta_rad": free_rot[0],
+                "thrust_free_psi_rad": free_rot[1],
+                "pads": [
+                    {"side": s, "index": int(i), "tilt_rad": t, "load_n": w, "min_film_m": h}
+                    for s, i, t, w, h in zip(
+                        eq.bearing.pad_side,
+                        eq.bearing.pad_index,
+                        eq.bearing.tilt_rad,
+                        eq.bearing.load_n,
+                        eq.bearing.pad_min_film_m,
+                        strict=True,
+                    )
+                ],
+                "iterations": eq.iterations,
+                "evaluations": eq.evaluations,
+                "nodes": [
+                    {"index": i, "w_m": eq.q[4 * i + 1], "theta_rad": eq.q[4 * i + 2]}
+                    for i in range(m.rotor.n_nodes)
+                ],
+            }
+        )
+        emit_json(out)
+        return 0
+    print(
+        f"{m.rotor.name}: coupled equilibrium at {eq.load_n / 1e3:.1f} kN, "
+        f"collar node {m.collar_node}, "
+        f"{_speed(args, m) / RPM:.0f} rpm"
+    )
+    rows = [
+        ["y (axial position)", f"{eq.y_m * 1e6:.3f} um", "-"],
+        ["theta (collar)", f"{eq.theta_rad:.4e} rad", f"{free_rot[0]:.4e} rad"],
+        ["psi (collar)", f"{eq.psi_rad:.4e} rad", f"{free_rot[1]:.4e} rad"],
+        ["M_x (film on collar)", f"{eq.mx_nm:.1f} N m", "-"],
+        ["M_z (film on collar)", f"{eq.mz_nm:.3g} N m", "-"],
+        ["F_y (film on collar)", f"{eq.fy_n / 1e3:.3f} kN", "-"],
+        ["min film", f"{eq.bearing.min_film_m * 1e6:.2f} um", "-"],
+    ]
+    print(format_table(["quantity", "coupled", "thrust-free"], rows))
+    print(
+        format_table(
+            ["bearing", "Fx [kN]", "Fz [kN]"],
+            [
+                [n, f[0] / 1e3, f[1] / 1e3]
+                for n, f in zip(eq.bearing_names, eq.reactions_n, strict=True)
+            ],
+            ".3f",
+        )
+    )
+    print(f"Newton: {eq.iterations} iterations, {eq.evaluations} bearing evaluations")
+    return 0
+
+
+def cmd_load_sweep(args) -> int:
+    from solver.cli.rotor import _mode_rows
+    from solver.coupled import load_sweep
+    from solver.model.rotor import node_labels
+
+    m = _machine(args)
+    loads = np.linspace(args.load_min_kn, args.load_max_kn, args.n_loads) * 1e3
+    if not np.any(np.isclose(loads, 0.0)) and args.load_min_kn < 0 < args.load_max_kn:
+        loads = np.sort(np.append(loads, 0.0))
+    with tqdm(
+        total=loads.size, desc="load sweep", unit="load", disable=args.json, leave=False
+    ) as bar:
+        sw = load_sweep(
+            m,
+            loads,
+            speed_rad_s=_speed(args, m),
+            n_modes=args.n_modes,
+            progress=lambda i, n: bar.update(1),
+        )
+    if (d := plot_dir(args)) is not None:
+        from solver.plots.coupled import plot_load_sweep
+
+        for f in plot_load_sweep(sw, d):
+            print(f"wrote {f}")
+    if args.json:
+        regions = node_labels(m.rotor)
+        M = sw.points[0].system.M
+        emit_json(
+            {
+                "collar_node": m.collar_node,
+                "speed_rad_s": _speed(args, m),
+                "timings_s": sw.timings_s,
+                "points": [
+                    {
+                        "load_n": p.load_n,
+                        "y_m": p.equilibrium.y_m,
+                        "theta_rad": p.equilibrium.theta_rad,
+                        "psi_rad": p.equilibrium.psi_rad,
+                        "mx_nm": p.equilibrium.mx_nm,
+                        "mz_nm": p.equilibrium.mz_nm,
+                        "axial_frequency_hz": sw.axial_frequency_hz[k],
+                        "axial_h": sw.axial_h[k],
+                        "K": p.linearization.K,
+                        "C": p.linearization.C,
+                        "reactions": [
+                            {"bearing": n, "fx_n": f[0], "fz_n": f[1]}
+                            for n, f in zip(
+                                p.equilibrium.bearing_names, p.equilibrium.reactions_n, strict=True
+                            )
+                        ],
+                        "unbalance_axial_m": sw.unbalance_axial_m[k],
+                        "unbalance_theta_rad": sw.unbalance_theta_rad[k],
+                        "unbalance_psi_rad": sw.unbalance_psi_rad[k],
+                        "modes": _mode_rows(p.modes, regions, M)[: args.n_modes],
+                    }
+                    for k, p in enumerate(sw.points)
+                ],
+                "tracked": {"frequency_hz": sw.frequency_hz, "h": sw.h, "mac": sw.mac},
+            }
+        )
+        return 0
+    print(
+        f"{m.rotor.name}: load sweep {loads[0] / 1e3:.0f}..{loads[-1] / 1e3:.0f} kN "
+        f"({loads.size} loads), "
+        f"collar node {m.collar_node}, {_speed(args, m) / RPM:.0f} rpm"
+    )
+    rows = [
+        [f"{F / 1e3:.1f}", y * 1e6, th * 1e6, mx, fa, ha, ua * 1e6]
+        for F, y, th, mx, fa, ha, ua in zip(
+            sw.load_n,
+            sw.y_m,
+            sw.theta_rad,
+            sw.mx_nm,
+            sw.axial_frequency_hz,
+            sw.axial_h,
+            sw.unbalance_axial_m,
+            strict=True,
+        )
+    ]
+    print(
+        format_table(
+            [
+                "load [kN]",
+                "y [um]",
+                "theta [urad]",
+                "M_x [N m]",
+                "axial f [Hz]",
+                "axial h",
+                "1X axial [um]",
+            ],
+            rows,
+            ".4g",
+        )
+    )
+    pick = np.unique(np.linspace(0, loads.size - 1, 5).round().astype(int))
+    print("\nsensitivity map (tracked damped frequencies, Hz) / stability map (h):")
+    hdr = ["mode"] + [f"{sw.load_n[i] / 1e3:.0f} kN" for i in pick]
+    print(
+        format_table(
+            hdr,
+            [
+                [j + 1] + [f"{sw.frequency_hz[i, j]:.2f} / {sw.h[i, j]:.3f}" for i in pick]
+                for j in range(sw.frequency_hz.shape[1])
+            ],
+        )
+    )
+    t = sw.timings_s
+    print(
+        f"\ntime: equilibrium {t['equilibrium']:.2f} s, linearization {t['linearization']:.2f} s, "
+        f"modes {t['modes']:.2f} s, unbalance {t['unbalance']:.2f} s"
+    )
+    return 0

@@ -1,0 +1,265 @@
+"""Coupled static equilibrium: rotor under gravity + thrust-bearing film (SPEC §4).
+
+Unknowns: the lateral static line q (journals as hinges, SPEC §2) and the axial position y.
+The thrust bearing acts on the collar node's rotations (θ, ψ) with its moments
+``M_x, M_z(θ, ψ, y)`` and on the axial DOF with ``F_y(θ, ψ, y)``; the static load F_s acts
+on the axial DOF:
+
+    K_ff q_f = W_f + Pᵀ [M_x, M_z](θ_c, ψ_c, y),        F_s + F_y(θ_c, ψ_c, y) = 0.
+
+The shaft is linear, so q is condensed exactly onto the collar: with the hinged
+flexibility ``F_cc`` (2 x 2, rad per N m) and the thrust-free rotations ``(θ0, ψ0)``,
+
+    (θ, ψ) − (θ0, ψ0) − F_cc [M_x, M_z] = 0,   F_s + F_y = 0,
+
+three equations in (θ, ψ, y), solved by Newton–Raphson from the thrust-free rotations with
+the bearing's tangent stiffness (∂(M_x, M_z, F_y)/∂(θ, ψ, y) = −K), reused while it
+converges (modified Newton) and refreshed by forward differences when it does not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from solver.coupled.machine import Machine
+from solver.fe.assembly import Structure, assemble_structure, gravity_vector
+from solver.thrust import BearingResult, evaluate, static_equilibrium
+
+TOL_ROT = 1e-11  # rad: Newton step tolerance on the collar rotations
+TOL_Y = 1e-11  # m: Newton step tolerance on y (0.01 nm)
+MAX_ITER = 30
+REFRESH_AFTER = 4  # modified-Newton iterations before the tangent is refreshed
+FD_ROT = 1e-7  # rad, forward-difference step for the tangent
+FD_Y = 2e-8  # m
+MAX_BACKTRACK = 12  # step halvings when a Newton trial leaves the film
+
+
+class EquilibriumError(RuntimeError):
+    """No physical coupled equilibrium (film failure, no root, no convergence)."""
+
+
+@dataclass(frozen=True)
+class HingedContext:
+    """Speed-independent data of the hinged static problem (built once per machine)."""
+
+    structure: Structure
+    free: np.ndarray  # free lateral DOF indices
+    cho: tuple  # Cholesky factor of K_ff
+    W: np.ndarray  # gravity load (n_dof,)
+    q0: np.ndarray  # thrust-free static line (n_dof,)
+    unit: np.ndarray  # (n_dof, 2): static line per unit M_x, M_z at the collar
+    collar_dofs: tuple[int, int]
+
+    @property
+    def flexibility(self) -> np.ndarray:
+        """F_cc: collar (θ, ψ) per unit (M_x, M_z), rad / (N m)."""
+        a, b = self.collar_dofs
+        return self.unit[[a, b], :]
+
+
+def hinged_context(machine: Machine, structure: Structure | None = None) -> HingedContext:
+    rotor = machine.rotor
+    st = structure if structure is not None else assemble_structure(rotor)
+    n_lat = 4 * st.n_nodes
+    fixed = sorted(4 * b.node + j for b in rotor.bearings for j in (0, 1))
+    free = np.setdiff1d(np.arange(n_lat), fixed)
+    cho = sla.cho_factor(st.K[np.ix_(free, free)], check_finite=False)
+    W = gravity_vector(rotor, st)
+    c = machine.collar_node
+    dofs = (4 * c + 2, 4 * c + 3)
+    rhs = np.zeros((free.size, 3))
+    rhs[:, 0] = W[free]
+    for j, d in enumerate(dofs):
+        rhs[np.searchsorted(free, d), j + 1] = 1.0
+    sol = sla.cho_solve(cho, rhs, check_finite=False)
+    q0 = np.zeros(st.n_dof)
+    q0[free] = sol[:, 0]
+    unit = np.zeros((st.n_dof, 2))
+    unit[free] = sol[:, 1:]
+    return HingedContext(st, free, cho, W, q0, unit, dofs)
+
+
+@dataclass(frozen=True)
+class CoupledEquilibrium:
+    """Static state of the rotor on journals (hinges) and the thrust film at one load.
+
+    ``q`` (n_dof,) is the full static displacement (lateral line, axial y last);
+    ``reactions_n`` (n_bearings, 2) the journal forces on the shaft (F_x, F_z), N.
+    """
+
+    load_n: float
+    y_m: float
+    theta_rad: float
+    psi_rad: float
+    mx_nm: float
+    mz_nm: float
+    fy_n: float
+    q: np.ndarray
+    reactions_n: np.ndarray
+    bearing_names: tuple[str, ...]
+    bearing: BearingResult
+    status: str
+    message: str
+    iterations: int
+    evaluations: int
+    reynolds_solves: int
+
+    @property
+    def collar_state(self) -> np.ndarray:
+        """(θ, ψ, y) of the collar."""
+        return np.array([self.theta_rad, self.psi_rad, self.y_m])
+
+
+def _forces(r: BearingResult) -> np.ndarray:
+    return np.array([r.mx_nm, r.mz_nm, r.fy_n])
+
+
+def coupled_equilibrium(
+    machine: Machine,
+    load_n: float,
+    *,
+    speed_rad_s: float | None = None,
+    start: CoupledEquilibrium | None = None,
+    tangent: np.ndarray | None = None,
+    context: HingedContext | None = None,
+    fields: bool = False,
+) -> CoupledEquilibrium:
+    """Coupled equilibrium at a static axial load ``load_n`` (N; negative toward −y).
+
+    ``start`` (the previous point of a continuation) gives the initial (θ, ψ, y) and pad
+    tilts; ``tangent`` an initial 3 x 3 bearing stiffness K over (θ, ψ, y) (e.g. the last
+    linearization). Without a start, Newton begins at the thrust-free collar rotations with
+    y from the bearing-only equilibrium at that tilt. Raises :class:`EquilibriumError` on a
+    non-physical state instead of returning one.
+    """
+    spec = machine.thrust
+    omega = machine.rotor.speed_rad_s if speed_rad_s is None else float(speed_rad_s)
+    ctx = context if context is not None else hinged_context(machine)
+    a, b = ctx.collar_dofs
+    rot0 = ctx.q0[[a, b]]
+    Fcc = ctx.flexibility
+    n_eval = n_sol = 0
+
+    def bearing_at(x, beta, want_fields=False, raise_on_fail=True):
+        nonlocal n_eval, n_sol
+        r = evaluate(spec, [x[2], x[0], x[1]], omega, beta0=beta, fields=want_fields)
+        n_eval += 1
+        n_sol += r.reynolds_solves
+        if r.failed and raise_on_fail:
+            raise EquilibriumError(
+                f"thrust film failed at {load_n / 1e3:.1f} kN (θ={x[0]:.3e} rad, ψ={x[1]:.3e} rad, "
+                f"y={x[2] * 1e6:.1f} µm): {r.message}"
+            )
+        return r
+
+    def axial_root(theta, psi, y_guess, beta):
+        """Robust predictor: bracketed bearing-only root in y at fixed tilt."""
+        nonlocal n_eval, n_sol
+        e = static_equilibrium(
+            spec, load_n, omega, float(theta), float(psi), y_guess=y_guess, beta0=beta
+        )
+        n_eval += e.evaluations
+        n_sol += e.reynolds_solves
+        if e.status != "ok" or e.result is None:
+            raise EquilibriumError(f"no bearing equilibrium at {load_n / 1e3:.1f} kN: {e.message}")
+        return e.y_m, e.result.tilt_rad
+
+    if start is not None:
+        x = start.collar_state.copy()
+        beta = start.bearing.tilt_rad
+        if start.load_n != load_n:  # the film hardens with load: a tangent step overshoots
+            x[2], beta = axial_root(x[0], x[1], x[2], beta)
+            tangent = None
+    else:
+        y0, beta = axial_root(rot0[0], rot0[1], None, None)
+        x = np.array([rot0[0], rot0[1], y0])
+
+    def residual(x, r):
+        f = _forces(r)
+        return np.concatenate([x[:2] - rot0 - Fcc @ f[:2], [load_n + f[2]]])
+
+    def jacobian(Kb):
+        # d(residual)/dx with d(M_x, M_z, F_y)/dx = −Kb
+        J = np.empty((3, 3))
+        J[:2, :] = np.eye(3)[:2] + Fcc @ Kb[:2, :]
+        J[2, :] = -Kb[2, :]
+        return J
+
+    def fd_tangent(x, r0):
+        f0 = _forces(r0)
+        Kb = np.empty((3, 3))
+        for j, h in enumerate((FD_ROT, FD_ROT, FD_Y)):
+            xp = x.copy()
+            xp[j] += h
+            Kb[:, j] = -(_forces(bearing_at(xp, r0.tilt_rad)) - f0) / h
+        return Kb
+
+    r = bearing_at(x, beta)
+    Kb = tangent
+    if Kb is None:
+        Kb = fd_tangent(x, r)
+    J = jacobian(Kb)
+    since_refresh = 0
+    prev_norm = np.inf
+    it = 0
+    while it < MAX_ITER:
+        it += 1
+        R = residual(x, r)
+        dx = -np.linalg.solve(J, R)
+        for _ in range(MAX_BACKTRACK):  # halve steps that leave the film (non-physical trial)
+            trial = bearing_at(x + dx, r.tilt_rad, raise_on_fail=False)
+            if not trial.failed:
+                break
+            dx = 0.5 * dx
+        else:
+            bearing_at(x + dx, r.tilt_rad)  # raises with the failure message
+        x = x + dx
+        r = trial
+        done = abs(dx[0]) < TOL_ROT and abs(dx[1]) < TOL_ROT and abs(dx[2]) < TOL_Y
+        if done:
+            break
+        since_refresh += 1
+        norm = np.abs(dx / np.array([TOL_ROT, TOL_ROT, TOL_Y])).max()
+        if since_refresh >= REFRESH_AFTER or norm > 0.5 * prev_norm:
+            J = jacobian(fd_tangent(x, r))
+            since_refresh = 0
+        prev_norm = norm
+    if not done:
+        raise EquilibriumError(
+            f"coupled equilibrium at {load_n / 1e3:.1f} kN did not converge "
+            f"in {MAX_ITER} iterations"
+        )
+    if fields:
+        r = bearing_at(x, r.tilt_rad, want_fields=True)
+    f = _forces(r)
+    q = ctx.q0 + ctx.unit @ f[:2]
+    q[-1] = x[2]
+    st = ctx.structure
+    n_lat = 4 * st.n_nodes
+    ext = ctx.W.copy()
+    ext[a] += f[0]
+    ext[b] += f[1]
+    Rall = st.K[:n_lat, :n_lat] @ q[:n_lat] - ext[:n_lat]
+    rotor = machine.rotor
+    reactions = np.array([[Rall[4 * bb.node], Rall[4 * bb.node + 1]] for bb in rotor.bearings])
+    return CoupledEquilibrium(
+        load_n=float(load_n),
+        y_m=float(x[2]),
+        theta_rad=float(x[0]),
+        psi_rad=float(x[1]),
+        mx_nm=float(f[0]),
+        mz_nm=float(f[1]),
+        fy_n=float(f[2]),
+        q=q,
+        reactions_n=reactions,
+        bearing_names=tuple(bb.name for bb in rotor.bearings),
+        bearing=r,
+        status="ok",
+        message=f"converged in {it} iterations",
+        iterations=it,
+        evaluations=n_eval,
+        reynolds_solves=n_sol,
+    )

@@ -1,0 +1,54 @@
+"""Linearized coupled model: the thrust film's 3 x 3 K and C on (θ_c, ψ_c, y) (SPEC §4).
+
+At an equilibrium the bearing force is ``F = F0 − K Δq − C q̇`` over (θ, ψ, y) with forces
+(M_x, M_z, F_y); moved to the left-hand side it adds ``Pᵀ K P`` and ``Pᵀ C P`` to the rotor's
+matrices, P selecting the collar rotations and the axial DOF. K and C are not symmetric, so
+the coupled matrices are not either — exactly in those rows and columns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solver.coupled.equilibrium import CoupledEquilibrium
+from solver.coupled.machine import Machine
+from solver.fe.assembly import LinearSystem, Structure, linear_system
+from solver.thrust import Linearization, linearize
+
+
+def thrust_matrices(
+    machine: Machine, K3: np.ndarray, C3: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bearing's K and C placed in global (n_dof x n_dof) matrices."""
+    n = machine.rotor.n_dof
+    idx = np.array(machine.thrust_dofs)
+    K = np.zeros((n, n))
+    C = np.zeros((n, n))
+    K[np.ix_(idx, idx)] = K3
+    C[np.ix_(idx, idx)] = C3
+    return K, C
+
+
+def bearing_linearization(
+    machine: Machine, eq: CoupledEquilibrium, speed_rad_s: float | None = None
+) -> Linearization:
+    """3 x 3 K and C of the film at the equilibrium (central differences, solver.thrust)."""
+    omega = machine.rotor.speed_rad_s if speed_rad_s is None else speed_rad_s
+    lin = linearize(
+        machine.thrust, eq.y_m, omega, eq.theta_rad, eq.psi_rad, beta0=eq.bearing.tilt_rad
+    )
+    if lin.failed:
+        raise RuntimeError(f"thrust film failed while linearizing at {eq.load_n / 1e3:.1f} kN")
+    return lin
+
+
+def coupled_system(
+    machine: Machine,
+    lin: Linearization,
+    speed_rad_s: float | None = None,
+    structure: Structure | None = None,
+) -> LinearSystem:
+    """Rotor linear system at a speed with the thrust bearing's K and C added."""
+    sys = linear_system(machine.rotor, speed_rad_s, structure)
+    K, C = thrust_matrices(machine, lin.K, lin.C)
+    return sys.add(K=K, C=C)
