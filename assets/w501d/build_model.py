@@ -29,8 +29,14 @@ finite-difference Jacobian. ``ssv calibration`` (Hungarian matching in
 
 Layout (SPEC §1): 41 elements, 42 nodes, 17.52 m; left to right turbine, combustor,
 compressor, thrust collar, coupling span, generator, exciter. BRG1 node 3, thrust collar
-node 22, BRG3 node 32 fixed by SPEC; BRG2 (node 17, compressor inlet end) and BRG4 (node 38,
-generator non-drive end, exciter overhung 3 elements beyond it) representative.
+node 22, BRG3 node 32 fixed by SPEC; BRG2 (node 17, compressor inlet end) and BRG4 (node 40,
+generator non-drive end, exciter overhung one element beyond it) representative; all
+elements ≤ 1.0 m (SPEC §2).
+
+Partial refits keep the other PARAMS fixed, e.g. the bearing damping with more weight on h
+(damping moves the damped frequencies too: check ``ssv calibration`` afterwards):
+
+    python assets/w501d/build_model.py --fit --only c_v_,chr_ --h-weight 2
 """
 
 from __future__ import annotations
@@ -392,38 +398,53 @@ def residuals(model_path: Path, h_weight: float = 0.3) -> "np.ndarray":
     return np.array(r, float)
 
 
-def fit(p0: dict[str, float], max_nfev: int = 400, verbose: int = 1) -> dict[str, float]:
-    """Least-squares calibration of PARAMS against SPEC §1 (frequencies, shapes, h, static tilt)."""
+def fit(
+    p0: dict[str, float],
+    max_nfev: int = 400,
+    verbose: int = 1,
+    only: tuple[str, ...] = (),
+    h_weight: float = 0.3,
+) -> dict[str, float]:
+    """Least-squares calibration of PARAMS against SPEC §1 (frequencies, shapes, h, static tilt).
+
+    ``only``: fit just the PARAMS whose names start with one of these prefixes (the others
+    stay fixed), e.g. the bearing damping with a larger ``h_weight``."""
     import tempfile
 
     import numpy as np
     from scipy.optimize import least_squares
 
     sys.path.insert(0, str(HERE.parent.parent))
-    keys = list(p0)
+    keys = [k for k in p0 if not only or k.startswith(only)]
+    fixed = {k: v for k, v in p0.items() if k not in keys}
     lo = np.log([_bound(k)[0] for k in keys])
     hi = np.log([_bound(k)[1] for k in keys])
     x0 = np.clip(np.log([p0[k] for k in keys]), lo + 1e-9, hi - 1e-9)
 
     def resid(x):
-        p = dict(zip(keys, np.exp(x), strict=True))
+        p = dict(fixed, **dict(zip(keys, np.exp(x), strict=True)))
         with tempfile.TemporaryDirectory() as d:
             f = Path(d) / "rotor.toml"
             f.write_text(make_toml(p).replace('bearing_file = "thrust_bearing.toml"', ""))
-            r = residuals(f)
+            r = residuals(f, h_weight=h_weight)
         return np.concatenate([r, 0.03 * (x - x0)])  # weak pull towards the representative start
 
     sol = least_squares(resid, x0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-2, max_nfev=max_nfev,
                         verbose=verbose)
-    return {k: float(f"{v:.4g}") for k, v in zip(keys, np.exp(sol.x), strict=True)}
+    out = dict(p0)
+    out.update({k: float(f"{v:.4g}") for k, v in zip(keys, np.exp(sol.x), strict=True)})
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fit", action="store_true", help="re-calibrate PARAMS and print them")
+    ap.add_argument("--only", default="", help="comma-separated PARAMS prefixes to fit (default: all)")
+    ap.add_argument("--h-weight", type=float, default=0.3, help="weight of the damping residuals")
     args = ap.parse_args()
     if args.fit:
-        p = fit(PARAMS)
+        only = tuple(s for s in args.only.split(",") if s)
+        p = fit(PARAMS, only=only, h_weight=args.h_weight)
         print(json.dumps(p, indent=1))
         write(p)
     else:

@@ -23,7 +23,7 @@ from solver.fe.assembly import LinearSystem
 RIGID_TOL = 1e-2  # rad/s: |λ| below this is a rigid-body root, not a mode
 DIRECTION_SHARE = 0.6  # lateral energy share above which a mode is "horizontal"/"vertical"
 AXIAL_SHARE = 0.5  # kinetic-energy share of the axial DOF above which a mode is "axial"
-H_OVERDAMPED = 0.9  # roots this damped are counted as overdamped, not listed as modes
+H_OVERDAMPED = 2**-0.5  # h ≥ 1/√2: no resonance peak in the receptance; counted as overdamped
 ARNOLDI_SHIFT = -1.0  # rad/s: shift-invert point (off 0 so free-free rotors factor too)
 ARNOLDI_TOL = 1e-13  # relative accuracy of the Arnoldi Ritz values
 ARNOLDI_MAX_FRACTION = 0.4  # beyond this share of all roots, a dense eig is cheaper
@@ -108,8 +108,8 @@ def modal_analysis(
     ``eig`` of the 2n x 2n state matrix, which remains the path for all modes and the
     fallback whenever the subset cannot be proven complete.
 
-    Roots with ``h ≥ H_OVERDAMPED`` (numerically complex but critically damped, e.g. the
-    high-frequency tail of Rayleigh damping) are counted as overdamped, not listed.
+    Roots with ``h ≥ H_OVERDAMPED = 1/√2`` are counted as overdamped, not listed: their
+    receptance has no resonance peak (e.g. the high-frequency tail of Rayleigh damping).
     """
     n = sys.n_dof
     keep = ~_decoupled_dofs(sys)
