@@ -124,6 +124,7 @@ def coupled_equilibrium(
     speed_rad_s: float | None = None,
     start: CoupledEquilibrium | None = None,
     tangent: np.ndarray | None = None,
+    guess: np.ndarray | None = None,
     context: HingedContext | None = None,
     fields: bool = False,
 ) -> CoupledEquilibrium:
@@ -131,7 +132,9 @@ def coupled_equilibrium(
 
     ``start`` (the previous point of a continuation) gives the initial (θ, ψ, y) and pad
     tilts; ``tangent`` an initial 3 x 3 bearing stiffness K over (θ, ψ, y) (e.g. the last
-    linearization). Without a start, Newton begins at the thrust-free collar rotations with
+    linearization); ``guess`` a predicted (θ, ψ, y) at this load (e.g. the secant of the two
+    previous continuation points), used with ``start``'s pad tilts instead of the robust
+    bracketed predictor. Without a start, Newton begins at the thrust-free collar rotations with
     y from the bearing-only equilibrium at that tilt. Raises :class:`EquilibriumError` on a
     non-physical state instead of returning one.
     """
@@ -170,7 +173,9 @@ def coupled_equilibrium(
     if start is not None:
         x = start.collar_state.copy()
         beta = start.bearing.tilt_rad
-        if start.load_n != load_n:  # the film hardens with load: a tangent step overshoots
+        if guess is not None:
+            x = np.asarray(guess, float).copy()
+        elif start.load_n != load_n:  # the film hardens with load: a tangent step overshoots
             x[2], beta = axial_root(x[0], x[1], x[2], beta)
             tangent = None
     else:

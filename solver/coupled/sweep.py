@@ -146,13 +146,24 @@ def load_sweep(
     n_cand = n_modes + EXTRA_CANDIDATES
     for branch, first_start in ((down, None), (up, "zero")):
         prev: LoadPoint | None = pts[down[0]] if first_start == "zero" else None
+        before: LoadPoint | None = None
         for i in branch:
             t0 = time.perf_counter()
             tangent = prev.linearization.K if prev is not None else None
+            guess = None
+            if prev is not None and before is not None:  # secant predictor along the path
+                e1, e0 = prev.equilibrium, before.equilibrium
+                t = (loads[i] - e1.load_n) / (e1.load_n - e0.load_n)
+                guess = e1.collar_state + t * (e1.collar_state - e0.collar_state)
             eq = coupled_equilibrium(
-                machine, float(loads[i]), speed_rad_s=speed_rad_s,
-                start=prev.equilibrium if prev is not None else None, tangent=tangent, context=ctx,
-            )  # fmt: skip
+                machine,
+                float(loads[i]),
+                speed_rad_s=speed_rad_s,
+                start=prev.equilibrium if prev is not None else None,
+                tangent=tangent,
+                guess=guess,
+                context=ctx,
+            )
             t1 = time.perf_counter()
             lin = bearing_linearization(machine, eq, speed_rad_s)
             sys = coupled_system(machine, lin, speed_rad_s, ctx.structure)
@@ -162,6 +173,7 @@ def load_sweep(
             timings["equilibrium"] += t1 - t0
             timings["linearization"] += t2 - t1
             timings["modes"] += t3 - t2
+            before = prev
             pts[i] = prev = LoadPoint(eq, lin, sys, modes)
             done += 1
             if progress is not None:
