@@ -173,7 +173,7 @@ def coupled_equilibrium(
     if start is not None:
         x = start.collar_state.copy()
         beta = start.bearing.tilt_rad
-        if guess is not None:
+        if guess is not None and not bearing_at(guess, beta, raise_on_fail=False).failed:
             x = np.asarray(guess, float).copy()
         elif start.load_n != load_n:  # the film hardens with load: a tangent step overshoots
             x[2], beta = axial_root(x[0], x[1], x[2], beta)
