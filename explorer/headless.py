@@ -1,0 +1,46 @@
+"""Headless Chromium for the explorer's end-to-end test and benchmark (Debian package).
+
+Software WebGL (SwiftShader) flags as measured in ``shared/VISER_NOTES.md``; the browser
+is the system one at ``CHROMIUM`` (never a downloaded build).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+CHROMIUM = Path("/usr/bin/chromium")
+FLAGS = (
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--no-sandbox",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
+VIEWPORT = {"width": 1280, "height": 800}
+
+
+def available() -> bool:
+    """True when both the Debian chromium and the playwright package are present."""
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return False
+    return CHROMIUM.exists()
+
+
+def launch(pw, viewport: dict | None = None):
+    """A persistent headless Chromium context with a fresh profile; returns (context, page)."""
+    profile = tempfile.mkdtemp(prefix="ssv-chromium-")
+    ctx = pw.chromium.launch_persistent_context(
+        profile,
+        executable_path=str(CHROMIUM),
+        headless=True,
+        args=list(FLAGS),
+        viewport=viewport or VIEWPORT,
+    )
+    page = ctx.pages[0] if ctx.pages else ctx.new_page()
+    return ctx, page
