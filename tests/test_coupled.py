@@ -127,7 +127,13 @@ def test_load_sweep_tracks_modes_and_axial_frequency(machine):
     assert np.all(np.diff(sw.y_m) > 0)  # S-curve is monotonic
     # axial frequency: stiff at high load, softest near zero load (SPEC §3/§4)
     assert sw.axial_frequency_hz[0] > 2.5 * sw.axial_frequency_hz[2]
-    assert sw.frequency_hz.shape == (5, 12) and sw.mac.min() > 0.5
+    assert sw.frequency_hz.shape == (5, 12)
+    # weak coupling: a track that stays lateral keeps its frequency within a few % over the
+    # whole load range; a tracking error (swapped modes) would jump between branches
+    lateral = sw.axial_participation.max(axis=0) < 0.05
+    assert lateral.sum() >= 8
+    f = sw.frequency_hz[:, lateral]
+    assert np.max(np.abs(f / np.median(f, axis=0) - 1)) < 0.03
     assert set(sw.timings_s) == {"equilibrium", "linearization", "modes", "unbalance"}
 
 

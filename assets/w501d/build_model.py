@@ -58,18 +58,17 @@ NU = 0.29
 PARAMS: dict[str, float] = {
     # journal bearings at 3600 rpm, film + pedestal in series: vertical direct stiffness
     # (N/m) and damping (N s/m), horizontal/vertical ratios (horizontal pedestal softer)
-    "k_v_BRG1": 1.5230e+09, "khr_BRG1": 0.1762, "c_v_BRG1": 2.8900e+06, "chr_BRG1": 0.1235,
-    "k_v_BRG2": 1.4450e+09, "khr_BRG2": 0.1848, "c_v_BRG2": 9.8420e+05, "chr_BRG2": 0.8889,
-    "k_v_BRG3": 1.1130e+09, "khr_BRG3": 0.1827, "c_v_BRG3": 2.2270e+06, "chr_BRG3": 0.4373,
-    "k_v_BRG4": 1.9870e+09, "khr_BRG4": 0.4359, "c_v_BRG4": 3.0000e+06, "chr_BRG4": 0.6392,
+    "k_v_BRG1": 1306000000.0, "khr_BRG1": 0.17, "c_v_BRG1": 2.8900e+06, "chr_BRG1": 0.1235,
+    "k_v_BRG2": 1821000000.0, "khr_BRG2": 0.17, "c_v_BRG2": 9.8420e+05, "chr_BRG2": 0.8889,
+    "k_v_BRG3": 1131000000.0, "khr_BRG3": 0.17, "c_v_BRG3": 2.2270e+06, "chr_BRG3": 0.4373,
+    "k_v_BRG4": 2000000000.0, "khr_BRG4": 0.4461, "c_v_BRG4": 3.0000e+06, "chr_BRG4": 0.6392,
     # stiffness outer diameters of the built-up sections (m; bores as the mass sections)
-    "ds_turbine": 0.9491,
-    "ds_combustor": 0.7906,
-    "ds_compressor": 0.84,
-    "ds_generator": 0.7584,
+    "ds_turbine": 0.96,
+    "ds_combustor": 0.8,
+    "ds_compressor": 0.8419,
+    "ds_generator": 0.7676,
     # solid shaft diameters (m)
-    "d_thrust": 0.3598,
-    "d_coupling": 0.3372,
+    "d_coupling": 0.33,
     "d_journal_de": 0.5077,
     "d_journal_nde": 0.5233,
     "d_exciter": 0.3153,
@@ -79,8 +78,8 @@ PARAMS: dict[str, float] = {
     "m_ring": 392.4,
     "m_exciter": 803.6,
     # element lengths (m): thrust shaft (5 elements BRG2..collar), coupling span (10), exciter (2)
-    "L_thrust": 0.08,
-    "L_coupling": 0.2264,
+    "L_thrust": 0.05,
+    "L_coupling": 0.2452,
     "L_exciter": 0.7587,
 }
 
@@ -94,7 +93,6 @@ BOUNDS = {
     "ds_combustor": (0.65, 0.80),  # <= 0.80 m torque tube OD
     "ds_compressor": (0.80, 1.00),
     "ds_generator": (0.50, 0.80),  # slotted core: well below the body OD
-    "d_thrust": (0.30, 0.36),  # torque (>= 0.30 m) and a collar face on the 400 mm collar
     "d_coupling": (0.33, 0.55),
     "d_journal_de": (0.40, 0.56),
     "d_journal_nde": (0.36, 0.56),
@@ -103,7 +101,7 @@ BOUNDS = {
     "m_coupling": (300.0, 1500.0),
     "m_ring": (300.0, 1200.0),
     "m_exciter": (800.0, 3000.0),
-    "L_thrust": (0.08, 0.20),
+    "L_thrust": (0.05, 0.20),
     "L_coupling": (0.20, 0.40),
     "L_exciter": (0.60, 1.00),
 }
@@ -122,6 +120,9 @@ L_COMBUSTOR = [0.55] * 3  # nodes 10-13
 L_COMPRESSOR = [0.55] * 4  # nodes 13-17
 L_GEN_JOURNAL = 0.65  # generator journal + end-winding section at each end
 D_STUB = 0.40
+# Shaft under the thrust collar (both sides): carries the full ~265 kN m (tau = 16T/(pi d^3)
+# = 86 MPa) and leaves the pads (inner radius >= 140 mm, collar OD 400 mm) clear of it.
+D_COLLAR_SHAFT = 0.25
 TURBINE_OD, TURBINE_BORE = 1.00, 0.75
 COMBUSTOR_OD, COMBUSTOR_BORE = 0.80, 0.45
 COMPRESSOR_OD, COMPRESSOR_BORE = 1.00, 0.80
@@ -156,9 +157,10 @@ def sections(p: dict[str, float]) -> list[dict]:
         note="hollow torque tube under the combustor basket; stiffness OD (fit) for the bolted joints")
     add("compressor", L_COMPRESSOR, COMPRESSOR_OD, COMPRESSOR_BORE, ods=p["ds_compressor"],
         note="18-stage disc drum (hub annulus), stage discs lumped at nodes 13..16")
-    add("thrust shaft", lay["thrust"], p["d_thrust"],
-        note="BRG2 journal (node 17) to the thrust collar (node 22); node 18 same diameter")
-    add("coupling", lay["coupling"], p["d_coupling"], note="load shaft and rigid coupling to the generator")
+    add("thrust shaft", lay["thrust"] + lay["coupling"][:1], D_COLLAR_SHAFT,
+        note="BRG2 journal (node 17) to the collar (node 22) and one element beyond: "
+             f"{D_COLLAR_SHAFT} m so the pads (r >= 140 mm) clear the shaft; node 18 same diameter")
+    add("coupling", lay["coupling"][1:], p["d_coupling"], note="load shaft and rigid coupling to the generator")
     dm = p.get("dm_generator", 0.0)
     add("generator", [L_GEN_JOURNAL], p["d_journal_de"], note="generator drive-end journal (BRG3 at node 32)")
     add("generator", lay["body"], dm, ods=min(p["ds_generator"], dm) if dm else p["ds_generator"],
@@ -186,7 +188,9 @@ def disks(p: dict[str, float]) -> list[dict]:
     for node, m, name in [(13, 450.0, "compressor stages 15-18"), (14, 500.0, "compressor stages 11-14"),
                           (15, 600.0, "compressor stages 6-10"), (16, 700.0, "compressor stages 1-5")]:
         disc(node, m * s, 0.60, name, "disc rims + blades outside the drum annulus, lumped per 4-5 stages")
-    disc(22, 34.5, 0.18, "thrust collar", "400 mm OD, 80 mm thick steel runner (SPEC §3)")
+    m_col = RHO * math.pi / 4 * (0.40**2 - D_COLLAR_SHAFT**2) * 0.08
+    rg_col = math.sqrt((0.20**2 + (D_COLLAR_SHAFT / 2) ** 2) / 2)
+    disc(22, m_col, rg_col, "thrust collar", "400 mm OD, 80 mm thick steel runner on the 0.25 m shaft (SPEC §3)")
     disc(26, p["m_coupling"], 0.35, "coupling flanges + bolts", "rigid flanged load coupling (fit)")
     nb = BEARINGS["BRG4"]
     disc(33, p["m_ring"], 0.45, "generator retaining ring + fan (drive end)",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -49,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # bad option values (unknown DOF, speed outside a table, ...)
         print(f"ssv: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and closed: not an error
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the interpreter's flush
+        return 0
     except KeyboardInterrupt:
         print("ssv: interrupted", file=sys.stderr)
         return 130
