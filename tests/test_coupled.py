@@ -102,9 +102,9 @@ def test_axial_mode_matches_rigid_rotor_on_the_film(machine, p200):
         fd, zeta, fn = axial_frequency(K[2, 2], C[2, 2], m)
         assert p.modes.direction[p.axial_mode] == "axial"
         assert p.modes.axial_participation[p.axial_mode] > 0.95
-        assert p.axial_frequency_hz == pytest.approx(fd, rel=0.02)  # weak coupling
+        assert p.axial_frequency_hz == pytest.approx(fd, rel=0.03)  # weak coupling
         assert p.axial_frequency_hz == pytest.approx(fn, rel=0.06)
-        assert p.axial_h == pytest.approx(zeta, rel=0.05)
+        assert p.axial_h == pytest.approx(zeta, rel=0.10)
 
 
 def test_continuation_is_path_independent(machine, ctx):

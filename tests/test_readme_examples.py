@@ -37,4 +37,8 @@ def test_readme_cli_line(line, tmp_path, monkeypatch, capsys):
         pytest.skip(f"ssv {argv[0]} is a long-running server (tested end to end elsewhere)")
     argv = [str(REPO_ROOT / a) if a.startswith("assets/") else a for a in argv]
     monkeypatch.chdir(tmp_path)  # --plot out/ lands in the temporary directory
-    assert main(argv) == 0
+    rc = main(argv)
+    if argv[0].endswith("calibration"):  # exit 1 reports a missed target (documented in README)
+        assert rc in (0, 1) and "calibration" in capsys.readouterr().out.lower()
+    else:
+        assert rc == 0

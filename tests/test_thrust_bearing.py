@@ -60,9 +60,10 @@ def test_tilt_relaxed_axial_stiffness_is_2W_over_h(spec):
 
 def test_forces_linear_in_viscosity_and_speed(spec):
     state = [30e-6, 8e-5, -5e-5]
-    r1 = evaluate(spec, state, OMEGA)
-    r2 = evaluate(spec.with_viscosity(2 * spec.oil.mean_viscosity_pa_s), state, OMEGA)
-    r3 = evaluate(spec, state, 2.5 * OMEGA)
+    iso = spec.with_viscosity(spec.oil.mean_viscosity_pa_s)  # mode 1 (shipped oil: mode 2)
+    r1 = evaluate(iso, state, OMEGA)
+    r2 = evaluate(iso.with_viscosity(2 * spec.oil.mean_viscosity_pa_s), state, OMEGA)
+    r3 = evaluate(iso, state, 2.5 * OMEGA)
     assert np.allclose(r2.forces, 2 * r1.forces, rtol=1e-6)
     assert np.allclose(r3.forces, 2.5 * r1.forces, rtol=1e-6)
     # with squeeze: scaling speed and rates together scales the forces (no cavitation change)
@@ -187,7 +188,8 @@ def test_linear_temperature_mode(spec):
     from dataclasses import replace
 
     state = [-60e-6, 0, 0]
-    iso = evaluate(spec, state, OMEGA)
+    iso_spec = replace(spec, oil=replace(spec.oil, temperature_mode="isothermal"))
+    iso = evaluate(iso_spec, state, OMEGA)
     oil = replace(
         spec.oil, temperature_mode="linear", inlet_temperature_c=60.0, exit_temperature_c=60.0
     )

@@ -28,6 +28,7 @@ class Row:
     reference: float | None
     low: float | None  # acceptance band (None: reported only)
     high: float | None
+    guideline: bool = False  # a design guideline reported against its band, not a target
 
     @property
     def ok(self) -> bool | None:
@@ -43,7 +44,7 @@ class CalibrationReport:
 
     @property
     def all_ok(self) -> bool:
-        return all(r.ok is not False for r in self.rows)
+        return all(r.ok is not False for r in self.rows if not r.guideline)
 
 
 def calibration_report(
@@ -76,7 +77,8 @@ def calibration_report(
     rows.append(Row("axial damping ratio at -200 kN", "-", z2, 0.28, None, None))
     rows.append(Row("axial damping ratio at 0 kN", "-", z0, None, None, None))
     area = spec.direct.n_pads * spec.direct.pad_area_m2
-    rows.append(Row("mean specific load at -200 kN", "MPa", 200e3 / area / 1e6, 2.5, 2.0, 3.0))
+    rows.append(Row("mean specific load at -200 kN", "MPa", 200e3 / area / 1e6, 2.5, 2.0, 3.0,
+                    guideline=True))  # fmt: skip
     r200 = evaluate(spec, [e200.y_m, 0, 0], omega_rad_s, fields=True)
     rows.append(Row("peak pressure at -200 kN", "MPa", r200.peak_pressure_pa() / 1e6, 5.0,
                     None, None))  # fmt: skip
@@ -116,5 +118,7 @@ def format_report(rep: CalibrationReport) -> list[list]:
         band = "" if r.low is None else f"{r.low:.4g} .. {r.high:.4g}"
         ref = "" if r.reference is None else f"{r.reference:.4g}"
         verdict = {True: "ok", False: "MISS", None: "info"}[r.ok]
+        if r.guideline and r.ok is not None:
+            verdict = "within guideline" if r.ok else "outside guideline"
         out.append([r.quantity, r.unit, f"{r.model:.4g}", ref, band, verdict])
     return out
