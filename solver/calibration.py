@@ -33,14 +33,44 @@ class ReferenceMode:
 
 #: SPEC §1 table (reference study, thrust bearing absent, 3600 rpm).
 REFERENCE_MODES = (
-    ReferenceMode(1, "generator bending, mostly horizontal", 19.58, 0.03, "horizontal", "generator", 0.05),
-    ReferenceMode(2, "turbine+compressor bending, mostly horizontal", 20.13, 0.04, "horizontal", "gas turbine", 0.05),
+    ReferenceMode(
+        1, "generator bending, mostly horizontal", 19.58, 0.03, "horizontal", "generator", 0.05
+    ),
+    ReferenceMode(
+        2,
+        "turbine+compressor bending, mostly horizontal",
+        20.13,
+        0.04,
+        "horizontal",
+        "gas turbine",
+        0.05,
+    ),
     ReferenceMode(3, "generator bending, vertical", 26.21, 0.05, "vertical", "generator", 0.05),
-    ReferenceMode(4, "turbine+compressor bending, vertical", 30.86, 0.06, "vertical", "gas turbine", 0.05),
-    ReferenceMode(5, "double bending with coupling deflection, mostly horizontal", 38.07, 0.13, "horizontal", None, 0.05),
-    ReferenceMode(6, "generator tilting, mostly horizontal", 44.61, 0.16, "horizontal", "generator", 0.05),
+    ReferenceMode(
+        4, "turbine+compressor bending, vertical", 30.86, 0.06, "vertical", "gas turbine", 0.05
+    ),
+    ReferenceMode(
+        5,
+        "double bending with coupling deflection, mostly horizontal",
+        38.07,
+        0.13,
+        "horizontal",
+        None,
+        0.05,
+    ),
+    ReferenceMode(
+        6, "generator tilting, mostly horizontal", 44.61, 0.16, "horizontal", "generator", 0.05
+    ),
     ReferenceMode(7, "exciter deflection, horizontal", 76.72, 0.27, "horizontal", "exciter", 0.10),
-    ReferenceMode(8, "coupling deflection + generator tilting + exciter, vertical", 77.65, 0.06, "vertical", None, 0.10),
+    ReferenceMode(
+        8,
+        "coupling deflection + generator tilting + exciter, vertical",
+        77.65,
+        0.06,
+        "vertical",
+        None,
+        0.10,
+    ),
     ReferenceMode(9, "double bending, horizontal", 84.99, 0.08, "horizontal", None, 0.10),
     ReferenceMode(10, "complex, vertical", 89.52, 0.15, "vertical", None, 0.10),
     ReferenceMode(11, "complex, horizontal", 113.66, 0.11, "horizontal", None, 0.10),
@@ -120,12 +150,22 @@ def calibration_table(model: RotorModel | str | Path) -> CalibrationResult:
     rows = []
     for i, k in zip(ri, ci, strict=True):
         rows.append(
-            CalibrationRow(REFERENCE_MODES[i], int(k) + 1, float(modes.frequency_hz[k]), float(modes.h[k]),
-                           modes.direction[k], dom[k][0], float(dom[k][1]))
+            CalibrationRow(
+                REFERENCE_MODES[i],
+                int(k) + 1,
+                float(modes.frequency_hz[k]),
+                float(modes.h[k]),
+                modes.direction[k],
+                dom[k][0],
+                float(dom[k][1]),
+            )
         )
     sr = static_deflection(model, st)
-    rot = {n: float(np.hypot(sr.theta_rad[n], sr.psi_rad[n])) for n in REFERENCE_COLLAR_ROTATION_RAD
-           if n < model.n_nodes}
+    rot = {
+        n: float(np.hypot(sr.theta_rad[n], sr.psi_rad[n]))
+        for n in REFERENCE_COLLAR_ROTATION_RAD
+        if n < model.n_nodes
+    }
     return CalibrationResult(tuple(rows), rot)
 
 

@@ -58,10 +58,22 @@ NU = 0.29
 PARAMS: dict[str, float] = {
     # journal bearings at 3600 rpm, film + pedestal in series: vertical direct stiffness
     # (N/m) and damping (N s/m), horizontal/vertical ratios (horizontal pedestal softer)
-    "k_v_BRG1": 1306000000.0, "khr_BRG1": 0.17, "c_v_BRG1": 2.8900e+06, "chr_BRG1": 0.1235,
-    "k_v_BRG2": 1821000000.0, "khr_BRG2": 0.17, "c_v_BRG2": 9.8420e+05, "chr_BRG2": 0.8889,
-    "k_v_BRG3": 1131000000.0, "khr_BRG3": 0.17, "c_v_BRG3": 2.2270e+06, "chr_BRG3": 0.4373,
-    "k_v_BRG4": 2000000000.0, "khr_BRG4": 0.4461, "c_v_BRG4": 3.0000e+06, "chr_BRG4": 0.6392,
+    "k_v_BRG1": 1306000000.0,
+    "khr_BRG1": 0.17,
+    "c_v_BRG1": 2.8900e06,
+    "chr_BRG1": 0.1235,
+    "k_v_BRG2": 1821000000.0,
+    "khr_BRG2": 0.17,
+    "c_v_BRG2": 9.8420e05,
+    "chr_BRG2": 0.8889,
+    "k_v_BRG3": 1131000000.0,
+    "khr_BRG3": 0.17,
+    "c_v_BRG3": 2.2270e06,
+    "chr_BRG3": 0.4373,
+    "k_v_BRG4": 2000000000.0,
+    "khr_BRG4": 0.4461,
+    "c_v_BRG4": 3.0000e06,
+    "chr_BRG4": 0.6392,
     # stiffness outer diameters of the built-up sections (m; bores as the mass sections)
     "ds_turbine": 0.96,
     "ds_combustor": 0.8,
@@ -133,8 +145,16 @@ def _lengths(p: dict[str, float]) -> dict[str, list[float]]:
     n_body = BEARINGS["BRG4"] - 32 - 2
     lt, lc, le = (round(p[k], 6) for k in ("L_thrust", "L_coupling", "L_exciter"))
     out = {"thrust": [lt] * 5, "coupling": [lc] * 10, "exciter": [le] * n_exc}
-    fixed = (sum(STUB) + sum(L_TURBINE) + sum(L_COMBUSTOR) + sum(L_COMPRESSOR) + sum(out["thrust"])
-             + sum(out["coupling"]) + sum(out["exciter"]) + 2 * L_GEN_JOURNAL)
+    fixed = (
+        sum(STUB)
+        + sum(L_TURBINE)
+        + sum(L_COMBUSTOR)
+        + sum(L_COMPRESSOR)
+        + sum(out["thrust"])
+        + sum(out["coupling"])
+        + sum(out["exciter"])
+        + 2 * L_GEN_JOURNAL
+    )
     Lb = round((TOTAL_LENGTH_M - fixed) / n_body, 6)
     out["body"] = [Lb] * (n_body - 1) + [round(TOTAL_LENGTH_M - fixed - (n_body - 1) * Lb, 6)]
     return out
@@ -147,26 +167,77 @@ def sections(p: dict[str, float]) -> list[dict]:
 
     def add(label, lengths, od, id_=0.0, ods=None, ids=None, note=""):
         for i, L in enumerate(lengths):
-            rows.append(dict(label=label, L=L, od=od, id=id_, ods=od if ods is None else min(ods, od),
-                             ids=id_ if ids is None else ids, note=note if i == 0 else ""))
+            rows.append(
+                dict(
+                    label=label,
+                    L=L,
+                    od=od,
+                    id=id_,
+                    ods=od if ods is None else min(ods, od),
+                    ids=id_ if ids is None else ids,
+                    note=note if i == 0 else "",
+                )
+            )
 
     add("turbine-end shaft", STUB, D_STUB, note="exhaust-end stub and BRG1 journal (node 3)")
-    add("turbine", L_TURBINE, TURBINE_OD, TURBINE_BORE, ods=p["ds_turbine"],
-        note="bolted disc stack: hub annulus mass; stiffness OD of the clamped hub faces (fit)")
-    add("combustor", L_COMBUSTOR, COMBUSTOR_OD, COMBUSTOR_BORE, ods=p["ds_combustor"],
-        note="hollow torque tube under the combustor basket; stiffness OD (fit) for the bolted joints")
-    add("compressor", L_COMPRESSOR, COMPRESSOR_OD, COMPRESSOR_BORE, ods=p["ds_compressor"],
-        note="18-stage disc drum (hub annulus), stage discs lumped at nodes 13..16")
-    add("thrust shaft", lay["thrust"] + lay["coupling"][:1], D_COLLAR_SHAFT,
+    add(
+        "turbine",
+        L_TURBINE,
+        TURBINE_OD,
+        TURBINE_BORE,
+        ods=p["ds_turbine"],
+        note="bolted disc stack: hub annulus mass; stiffness OD of the clamped hub faces (fit)",
+    )
+    add(
+        "combustor",
+        L_COMBUSTOR,
+        COMBUSTOR_OD,
+        COMBUSTOR_BORE,
+        ods=p["ds_combustor"],
+        note="hollow torque tube under the combustor basket; "
+        "stiffness OD (fit) for the bolted joints",
+    )
+    add(
+        "compressor",
+        L_COMPRESSOR,
+        COMPRESSOR_OD,
+        COMPRESSOR_BORE,
+        ods=p["ds_compressor"],
+        note="18-stage disc drum (hub annulus), stage discs lumped at nodes 13..16",
+    )
+    add(
+        "thrust shaft",
+        lay["thrust"] + lay["coupling"][:1],
+        D_COLLAR_SHAFT,
         note="BRG2 journal (node 17) to the collar (node 22) and one element beyond: "
-             f"{D_COLLAR_SHAFT} m so the pads (r >= 140 mm) clear the shaft; node 18 same diameter")
-    add("coupling", lay["coupling"][1:], p["d_coupling"], note="load shaft and rigid coupling to the generator")
+        f"{D_COLLAR_SHAFT} m so the pads (r >= 140 mm) clear the shaft; node 18 same diameter",
+    )
+    add(
+        "coupling",
+        lay["coupling"][1:],
+        p["d_coupling"],
+        note="load shaft and rigid coupling to the generator",
+    )
     dm = p.get("dm_generator", 0.0)
-    add("generator", [L_GEN_JOURNAL], p["d_journal_de"], note="generator drive-end journal (BRG3 at node 32)")
-    add("generator", lay["body"], dm, ods=min(p["ds_generator"], dm) if dm else p["ds_generator"],
-        note="2-pole body: mass diameter from the total mass, stiffness of the slotted core (fit)")
-    add("generator", [L_GEN_JOURNAL], p["d_journal_nde"],
-        note=f"generator non-drive-end journal (BRG4 at node {BEARINGS['BRG4']})")
+    add(
+        "generator",
+        [L_GEN_JOURNAL],
+        p["d_journal_de"],
+        note="generator drive-end journal (BRG3 at node 32)",
+    )
+    add(
+        "generator",
+        lay["body"],
+        dm,
+        ods=min(p["ds_generator"], dm) if dm else p["ds_generator"],
+        note="2-pole body: mass diameter from the total mass, stiffness of the slotted core (fit)",
+    )
+    add(
+        "generator",
+        [L_GEN_JOURNAL],
+        p["d_journal_nde"],
+        note=f"generator non-drive-end journal (BRG4 at node {BEARINGS['BRG4']})",
+    )
     add("exciter", lay["exciter"], p["d_exciter"], note="overhung exciter shaft")
     return rows
 
@@ -181,23 +252,65 @@ def disks(p: dict[str, float]) -> list[dict]:
 
     s = p["gt_disc_scale"]
     # turbine: 4 stages, first stage at node 10 (SPEC), last (longest blades) at node 7
-    for node, m, name in [(10, 600.0, "turbine stage 1"), (9, 700.0, "turbine stage 2"),
-                          (8, 800.0, "turbine stage 3"), (7, 900.0, "turbine stage 4")]:
-        disc(node, m * s, 0.70, name, "disc rim + blades outside the 1.0 m hub annulus; mass grows with blade length")
+    for node, m, name in [
+        (10, 600.0, "turbine stage 1"),
+        (9, 700.0, "turbine stage 2"),
+        (8, 800.0, "turbine stage 3"),
+        (7, 900.0, "turbine stage 4"),
+    ]:
+        disc(
+            node,
+            m * s,
+            0.70,
+            name,
+            "disc rim + blades outside the 1.0 m hub annulus; mass grows with blade length",
+        )
     # compressor: 18 stages lumped 5-5-4-4 (inlet stages at node 16 have the longest blades)
-    for node, m, name in [(13, 450.0, "compressor stages 15-18"), (14, 500.0, "compressor stages 11-14"),
-                          (15, 600.0, "compressor stages 6-10"), (16, 700.0, "compressor stages 1-5")]:
-        disc(node, m * s, 0.60, name, "disc rims + blades outside the drum annulus, lumped per 4-5 stages")
+    for node, m, name in [
+        (13, 450.0, "compressor stages 15-18"),
+        (14, 500.0, "compressor stages 11-14"),
+        (15, 600.0, "compressor stages 6-10"),
+        (16, 700.0, "compressor stages 1-5"),
+    ]:
+        disc(
+            node,
+            m * s,
+            0.60,
+            name,
+            "disc rims + blades outside the drum annulus, lumped per 4-5 stages",
+        )
     m_col = RHO * math.pi / 4 * (0.40**2 - D_COLLAR_SHAFT**2) * 0.08
     rg_col = math.sqrt((0.20**2 + (D_COLLAR_SHAFT / 2) ** 2) / 2)
-    disc(22, m_col, rg_col, "thrust collar", "400 mm OD, 80 mm thick steel runner on the 0.25 m shaft (SPEC §3)")
+    disc(
+        22,
+        m_col,
+        rg_col,
+        "thrust collar",
+        "400 mm OD, 80 mm thick steel runner on the 0.25 m shaft (SPEC §3)",
+    )
     disc(26, p["m_coupling"], 0.35, "coupling flanges + bolts", "rigid flanged load coupling (fit)")
     nb = BEARINGS["BRG4"]
-    disc(33, p["m_ring"], 0.45, "generator retaining ring + fan (drive end)",
-         "end-winding retaining ring and fan hub (fit)")
-    disc(nb - 1, p["m_ring"], 0.45, "generator retaining ring + fan (non-drive end)",
-         "end-winding retaining ring and fan hub (fit)")
-    disc(41, p["m_exciter"], 0.40, "exciter rotor", "brushless exciter armature + rectifier wheel (fit)")
+    disc(
+        33,
+        p["m_ring"],
+        0.45,
+        "generator retaining ring + fan (drive end)",
+        "end-winding retaining ring and fan hub (fit)",
+    )
+    disc(
+        nb - 1,
+        p["m_ring"],
+        0.45,
+        "generator retaining ring + fan (non-drive end)",
+        "end-winding retaining ring and fan hub (fit)",
+    )
+    disc(
+        41,
+        p["m_exciter"],
+        0.40,
+        "exciter rotor",
+        "brushless exciter armature + rectifier wheel (fit)",
+    )
     return out
 
 
@@ -205,7 +318,9 @@ def generator_mass_diameter(p: dict[str, float]) -> float:
     """Generator body mass diameter that makes the rotor total exactly TARGET_MASS_KG."""
     q = dict(p, dm_generator=0.0)
     rows = sections(q)
-    fixed = sum(RHO * math.pi / 4 * (r["od"] ** 2 - r["id"] ** 2) * r["L"] for r in rows if r["od"] > 0)
+    fixed = sum(
+        RHO * math.pi / 4 * (r["od"] ** 2 - r["id"] ** 2) * r["L"] for r in rows if r["od"] > 0
+    )
     fixed += sum(d["m"] for d in disks(p))
     body_len = sum(r["L"] for r in rows if r["od"] == 0.0)
     need = TARGET_MASS_KG - fixed
@@ -257,8 +372,10 @@ def make_toml(p: dict[str, float]) -> str:
     w("")
     w("[model]")
     w('name = "W501D-class gas turbine (representative)"')
-    w('description = "41 Timoshenko elements, 42 nodes, 17.52 m, 48 758 kg; turbine, combustor, '
-      'compressor, thrust collar, coupling, generator, exciter (left to right)"')
+    w(
+        'description = "41 Timoshenko elements, 42 nodes, 17.52 m, 48 758 kg; turbine, combustor, '
+        'compressor, thrust collar, coupling, generator, exciter (left to right)"'
+    )
     w("")
     w("[operating]")
     w("speed_rpm = 3600.0      # constant speed, 60 Hz grid")
@@ -266,8 +383,11 @@ def make_toml(p: dict[str, float]) -> str:
     w("")
     w("[damping]")
     w("# Rayleigh structural damping C_d = alpha M + beta K on the lateral DOFs (representative:")
-    w(f"# {BETA_S * 2 * math.pi * 100 / 2:.1%} at 100 Hz from beta; alpha 0 so rigid-body motion is "
-      "undamped structurally).")
+    w(
+        f"# {BETA_S * 2 * math.pi * 100 / 2:.1%} at 100 Hz from beta; "
+        "alpha 0 so rigid-body motion is "
+        "undamped structurally)."
+    )
     w("alpha_1_s = 0.0")
     w(f"beta_s = {BETA_S:g}")
     w("")
@@ -291,8 +411,10 @@ def make_toml(p: dict[str, float]) -> str:
     w("[shaft]")
     w("# Shaft elements, left (node 0, turbine end) to right (node 41, exciter end).")
     w("# od/id: mass diameters; od_stiff/id_stiff: stiffness diameters (<= mass).")
-    w(f"# Generator body mass diameter {p['dm_generator']:.4f} m is solved so the rotor weighs "
-      f"{TARGET_MASS_KG:.0f} kg.")
+    w(
+        f"# Generator body mass diameter {p['dm_generator']:.4f} m is solved so the rotor weighs "
+        f"{TARGET_MASS_KG:.0f} kg."
+    )
     w("elements = [")
     node = 0
     for r in rows:
@@ -330,10 +452,14 @@ def make_toml(p: dict[str, float]) -> str:
     w("# Tilting-pad journal bearings, linearized; force on shaft f = -K [u,w] - C [u',w'].")
     w("# Effective coefficients of oil film + pedestal in series, calibrated at 3600 rpm (--fit).")
     w("# Vertical > horizontal: static load on the lower pads and a vertically stiffer pedestal")
-    w("# (the horizontal pedestal compliance dominates k_xx). Speed law k ~ (N/3600)^"
-      f"{K_SPEED_EXP}, c ~ (N/3600)^{C_SPEED_EXP},")
-    w(f"# held below {N_FLOOR_RPM:.0f} rpm; cross k_xz = k_zx = {CROSS:.0%} of sqrt(k_xx k_zz) "
-      "(tilting pads: nearly no cross coupling).")
+    w(
+        "# (the horizontal pedestal compliance dominates k_xx). Speed law k ~ (N/3600)^"
+        f"{K_SPEED_EXP}, c ~ (N/3600)^{C_SPEED_EXP},"
+    )
+    w(
+        f"# held below {N_FLOOR_RPM:.0f} rpm; cross k_xz = k_zx = {CROSS:.0%} of sqrt(k_xx k_zz) "
+        "(tilting pads: nearly no cross coupling)."
+    )
     for name, nd in BEARINGS.items():
         kh, kv, ch, cv = bearing_coefficients(p, name)
         t = bearing_table(kh, kv, ch, cv)
@@ -343,8 +469,14 @@ def make_toml(p: dict[str, float]) -> str:
         w(f"node = {nd}")
         w(f"# at 3600 rpm: k_h {kh:.3g}, k_v {kv:.3g} N/m; c_h {ch:.3g}, c_v {cv:.3g} N s/m")
         w("speed_rpm = [" + ", ".join(f"{s:.0f}" for s in SPEED_TABLE_RPM) + "]")
-        for key, unit in (("kxx", "n_m"), ("kxz", "n_m"), ("kzx", "n_m"), ("kzz", "n_m"),
-                          ("cxx", "n_s_m"), ("czz", "n_s_m")):
+        for key, unit in (
+            ("kxx", "n_m"),
+            ("kxz", "n_m"),
+            ("kzx", "n_m"),
+            ("kzz", "n_m"),
+            ("cxx", "n_s_m"),
+            ("czz", "n_s_m"),
+        ):
             w(f"{key}_{unit} = [" + ", ".join(f"{v:.4e}" for v in t[key]) + "]")
     w("")
     return "\n".join(L)
@@ -364,7 +496,7 @@ def _bound(key: str) -> tuple[float, float]:
     return BOUNDS[key] if key in BOUNDS else BOUNDS[key.split("_BRG")[0]]
 
 
-def residuals(model_path: Path, h_weight: float = 0.3) -> "np.ndarray":
+def residuals(model_path: Path, h_weight: float = 0.3):
     """Smooth calibration residuals of a model file (see module docstring)."""
     import numpy as np
 
@@ -433,17 +565,22 @@ def fit(
             r = residuals(f, h_weight=h_weight)
         return np.concatenate([r, 0.03 * (x - x0)])  # weak pull towards the representative start
 
-    sol = least_squares(resid, x0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-2, max_nfev=max_nfev,
-                        verbose=verbose)
+    sol = least_squares(
+        resid, x0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-2, max_nfev=max_nfev, verbose=verbose
+    )
     out = dict(p0)
     out.update({k: float(f"{v:.4g}") for k, v in zip(keys, np.exp(sol.x), strict=True)})
     return out
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--fit", action="store_true", help="re-calibrate PARAMS and print them")
-    ap.add_argument("--only", default="", help="comma-separated PARAMS prefixes to fit (default: all)")
+    ap.add_argument(
+        "--only", default="", help="comma-separated PARAMS prefixes to fit (default: all)"
+    )
     ap.add_argument("--h-weight", type=float, default=0.3, help="weight of the damping residuals")
     args = ap.parse_args()
     if args.fit:
