@@ -1,9 +1,10 @@
 """The explorer's plots: matplotlib figures (Agg, no pyplot state) rendered to arrays/PNG.
 
-Each ``*_figure`` takes solver results and the current operating point and returns a
-``Figure``; :func:`to_array` and :func:`to_png` render it. Results still being computed,
-or absent for the model (no thrust bearing: no load sweep), give a placeholder figure
-that says so.
+The drawing itself is the solver's (``draw_*`` in :mod:`solver.plots.rotor` and
+:mod:`solver.plots.coupled`, shared with the CLI's ``--plot``). Each ``*_figure`` takes
+solver results and the current operating point and returns a ``Figure``; :func:`to_array`
+and :func:`to_png` render it. Results still being computed, or absent for the model (no
+thrust bearing: no load sweep), give a placeholder figure that says so.
 """
 
 from __future__ import annotations
@@ -14,6 +15,14 @@ import threading
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from solver.plots.coupled import (
+    draw_axial_frequency,
+    draw_s_curve,
+    draw_sensitivity,
+    draw_stability,
+)
+from solver.plots.rotor import draw_campbell
 
 FIGSIZE_IN = (5.2, 3.4)
 DPI = 100
@@ -43,84 +52,38 @@ def placeholder_figure(title: str, text: str) -> Figure:
 
 
 def campbell_figure(c, speed_rad_s: float) -> Figure:
-    """Damped frequencies vs speed (thrust-free rotor), forward solid, backward dashed."""
+    """Damped frequencies vs speed (thrust-free rotor), current speed marked."""
     fig, ax = _figure()
-    rpm = c.speed_rpm
-    for j in range(c.frequency_hz.shape[1]):
-        f = c.frequency_hz[:, j]
-        fw = np.where(c.whirl[:, j] > 0, f, np.nan)
-        bw = np.where(c.whirl[:, j] <= 0, f, np.nan)
-        (ln,) = ax.plot(rpm, fw, lw=1.2)
-        ax.plot(rpm, bw, lw=1.2, ls="--", color=ln.get_color())
-    ax.plot(rpm, rpm / 60.0, "k-", lw=0.8, label="1X")
-    ax.axvline(speed_rad_s * 60 / (2 * np.pi), color="r", lw=1, label="current speed")
-    ax.set_xlabel("speed (rpm)")
-    ax.set_ylabel("damped frequency (Hz)")
-    ax.set_ylim(0, max(1.0, float(np.nanmax(c.frequency_hz)) * 1.05))
+    draw_campbell(ax, c, speed_rad_s)
     ax.set_title("Campbell diagram (thrust-free; -- backward)", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
-    ax.grid(alpha=0.3)
     return fig
-
-
-def _load_axis(ax, load_n: float):
-    ax.axvline(load_n / 1e3, color="r", lw=1, label="current load")
-    ax.set_xlabel("static axial load (kN)")
-    ax.grid(alpha=0.3)
 
 
 def sensitivity_figure(sw, load_n: float) -> Figure:
     """Coupled damped frequencies vs static load, tracked by MAC."""
     fig, ax = _figure()
-    kn = sw.load_n / 1e3
-    for j in range(sw.frequency_hz.shape[1]):
-        ax.plot(kn, sw.frequency_hz[:, j], lw=1.1)
-    ax.plot(kn, sw.axial_frequency_hz, "k--", lw=1.4, label="axial mode")
-    _load_axis(ax, load_n)
-    ax.set_ylabel("damped frequency (Hz)")
-    ax.set_title("Sensitivity map (frequency vs load)", fontsize=10)
-    ax.legend(fontsize=7)
+    draw_sensitivity(ax, sw, load_n)
     return fig
 
 
 def stability_figure(sw, load_n: float) -> Figure:
     """Non-dimensional damping h vs static load."""
     fig, ax = _figure()
-    kn = sw.load_n / 1e3
-    for j in range(sw.h.shape[1]):
-        ax.plot(kn, sw.h[:, j], lw=1.1)
-    ax.plot(kn, sw.axial_h, "k--", lw=1.4, label="axial mode")
-    ax.axhline(0.0, color="k", lw=0.6)
-    _load_axis(ax, load_n)
-    ax.set_ylabel("h = -Re(λ)/|λ|")
-    ax.set_title("Stability map (damping vs load)", fontsize=10)
-    ax.legend(fontsize=7)
+    draw_stability(ax, sw, load_n)
     return fig
 
 
 def s_curve_figure(sw, load_n: float, y_m: float) -> Figure:
     """Equilibrium axial position of the collar vs static load."""
     fig, ax = _figure()
-    ax.plot(sw.load_n / 1e3, sw.y_m * 1e6, "b.-", lw=1.2)
-    if np.isfinite(y_m):
-        ax.plot([load_n / 1e3], [y_m * 1e6], "ro", label="current equilibrium")
-    _load_axis(ax, load_n)
-    ax.set_ylabel("collar axial position y (µm)")
-    ax.set_title("S-curve (coupled equilibrium)", fontsize=10)
-    ax.legend(fontsize=7)
+    draw_s_curve(ax, sw, (load_n, y_m))
     return fig
 
 
 def axial_frequency_figure(sw, load_n: float, f_now: float) -> Figure:
     """Damped frequency of the axial mode (largest axial participation) vs static load."""
     fig, ax = _figure()
-    ax.plot(sw.load_n / 1e3, sw.axial_frequency_hz, "g.-", lw=1.2)
-    if np.isfinite(f_now):
-        ax.plot([load_n / 1e3], [f_now], "ro", label="current point")
-    _load_axis(ax, load_n)
-    ax.set_ylabel("axial mode frequency (Hz)")
-    ax.set_title("Axial frequency vs load", fontsize=10)
-    ax.legend(fontsize=7)
+    draw_axial_frequency(ax, sw, (load_n, f_now))
     return fig
 
 

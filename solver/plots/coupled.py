@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 DPI = 120
 COEFF_NAMES = ("θ", "ψ", "y")
@@ -18,6 +19,60 @@ def _save(fig, outdir: Path, name: str) -> Path:
     fig.savefig(f, dpi=DPI)
     plt.close(fig)
     return f
+
+
+def _load_axis(ax, current_load_n: float | None) -> None:
+    if current_load_n is not None:
+        ax.axvline(current_load_n / 1e3, color="r", lw=1, label="current load")
+    ax.set_xlabel("static axial load [kN]")
+    ax.grid(alpha=0.3)
+
+
+def draw_sensitivity(ax, sw, current_load_n: float | None = None) -> None:
+    """Sensitivity map: MAC-tracked damped frequencies vs static load, axial mode dashed."""
+    F = sw.load_n / 1e3
+    for j in range(sw.frequency_hz.shape[1]):
+        ax.plot(F, sw.frequency_hz[:, j], "-", lw=1.2, label=f"{j + 1}")
+    ax.plot(F, sw.axial_frequency_hz, "k--", lw=1.5, label="axial")
+    ax.set_ylabel("damped frequency [Hz]")
+    ax.set_title("sensitivity map", fontsize=10)
+    _load_axis(ax, current_load_n)
+    ax.legend(fontsize=6, ncol=2)
+
+
+def draw_stability(ax, sw, current_load_n: float | None = None) -> None:
+    """Stability map: non-dimensional damping h = −Re λ/|λ| vs static load."""
+    F = sw.load_n / 1e3
+    for j in range(sw.h.shape[1]):
+        ax.plot(F, sw.h[:, j], "-", lw=1.2)
+    ax.plot(F, sw.axial_h, "k--", lw=1.5, label="axial")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_ylabel("non-dimensional damping h")
+    ax.set_title("stability map", fontsize=10)
+    _load_axis(ax, current_load_n)
+    ax.legend(fontsize=7)
+
+
+def draw_s_curve(ax, sw, current: tuple[float, float] | None = None) -> None:
+    """Equilibrium axial position vs static load; ``current`` = (load_n, y_m) marked."""
+    ax.plot(sw.load_n / 1e3, sw.y_m * 1e6, "-o", ms=3)
+    ax.set_ylabel("equilibrium y [µm]")
+    ax.set_title("S-curve", fontsize=10)
+    _load_axis(ax, None if current is None else current[0])
+    if current is not None and np.isfinite(current[1]):
+        ax.plot([current[0] / 1e3], [current[1] * 1e6], "ro", label="current equilibrium")
+        ax.legend(fontsize=7)
+
+
+def draw_axial_frequency(ax, sw, current: tuple[float, float] | None = None) -> None:
+    """Damped frequency of the axial mode vs static load; ``current`` = (load_n, f_hz)."""
+    ax.plot(sw.load_n / 1e3, sw.axial_frequency_hz, "-o", ms=3)
+    ax.set_ylabel("axial mode damped frequency [Hz]")
+    ax.set_title("axial frequency vs load", fontsize=10)
+    _load_axis(ax, None if current is None else current[0])
+    if current is not None and np.isfinite(current[1]):
+        ax.plot([current[0] / 1e3], [current[1]], "ro", label="current point")
+        ax.legend(fontsize=7)
 
 
 def plot_load_sweep(sw, outdir: Path, current_load_n: float | None = None) -> list[Path]:
@@ -31,9 +86,7 @@ def plot_load_sweep(sw, outdir: Path, current_load_n: float | None = None) -> li
             ax.axvline(current_load_n / 1e3, color="k", lw=0.8, ls=":")
 
     fig, axs = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
-    axs[0, 0].plot(F, sw.y_m * 1e6, "-o", ms=3)
-    axs[0, 0].set_ylabel("equilibrium y [µm]")
-    axs[0, 0].set_title("S-curve")
+    draw_s_curve(axs[0, 0], sw)
     axs[0, 1].plot(F, sw.theta_rad * 1e6, "-o", ms=3, label="θ")
     axs[0, 1].plot(F, sw.psi_rad * 1e6, "-s", ms=3, label="ψ")
     axs[0, 1].set_ylabel("collar rotation [µrad]")
@@ -80,28 +133,13 @@ def plot_load_sweep(sw, outdir: Path, current_load_n: float | None = None) -> li
     files.append(_save(fig, outdir, "thrust_coefficients_vs_load.png"))
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.5), sharex=True)
-    for j in range(sw.frequency_hz.shape[1]):
-        axs[0].plot(F, sw.frequency_hz[:, j], "-", lw=1.2, label=f"{j + 1}")
-        axs[1].plot(F, sw.h[:, j], "-", lw=1.2)
-    axs[0].plot(F, sw.axial_frequency_hz, "k--", lw=1.5, label="axial")
-    axs[1].plot(F, sw.axial_h, "k--", lw=1.5)
-    axs[0].set_ylabel("damped frequency [Hz]")
-    axs[0].set_title("sensitivity map")
-    axs[1].set_ylabel("non-dimensional damping h")
-    axs[1].set_title("stability map")
-    axs[0].legend(fontsize=6, ncol=2)
-    for ax in axs:
-        ax.set_xlabel("static axial load [kN]")
-        ax.grid(alpha=0.3)
-        mark(ax)
+    draw_sensitivity(axs[0], sw, current_load_n)
+    draw_stability(axs[1], sw, current_load_n)
     fig.tight_layout()
     files.append(_save(fig, outdir, "sensitivity_stability_maps.png"))
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-    axs[0].plot(F, sw.axial_frequency_hz, "-o", ms=3)
-    axs[0].set_ylabel("axial mode damped frequency [Hz]")
-    axs[0].set_xlabel("static axial load [kN]")
-    axs[0].grid(alpha=0.3)
+    draw_axial_frequency(axs[0], sw)
     mark(axs[0])
     axs[1].semilogy(F, sw.unbalance_axial_m * 1e6, "-o", ms=3, label="|y| [µm]")
     axs[1].semilogy(F, sw.unbalance_theta_rad * 1e6, "-s", ms=3, label="|θ| [µrad]")

@@ -79,8 +79,9 @@ def plot_mode_shapes(
     return files
 
 
-def plot_campbell(res, outdir: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+def draw_campbell(ax, res, current_speed_rad_s: float | None = None) -> None:
+    """Campbell diagram on an Axes: forward whirl solid, backward dashed, 1X line and its
+    critical speeds (x), optionally the current speed marked."""
     rpm = res.speed_rpm
     for j in range(res.frequency_hz.shape[1]):
         f = res.frequency_hz[:, j]
@@ -96,9 +97,16 @@ def plot_campbell(res, outdir: Path) -> Path:
     ax.set_xlabel("speed [rpm]")
     ax.set_ylabel("damped frequency [Hz]")
     ax.set_ylim(0, max(1.0, float(np.nanmax(res.frequency_hz)) * 1.05))
-    ax.legend(fontsize=8)
-    ax.set_title("Campbell diagram (x: 1X critical speeds)")
+    if current_speed_rad_s is not None:
+        ax.axvline(current_speed_rad_s / RPM, color="r", lw=1, label="current speed")
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title("Campbell diagram (x: 1X critical speeds)", fontsize=10)
     ax.grid(alpha=0.3)
+
+
+def plot_campbell(res, outdir: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    draw_campbell(ax, res)
     f = Path(outdir) / "campbell.png"
     fig.savefig(f, dpi=DPI)
     plt.close(fig)
