@@ -31,6 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
     p.add_argument("--n-modes", type=int, default=12, help="number of modes (default 12)")
     p.add_argument("--fmax-hz", type=float, default=None, help="only modes below this frequency")
+    p.add_argument(
+        "--h-max",
+        type=float,
+        default=None,
+        help="only modes with damping ratio h <= H_MAX (default: every oscillating root; "
+        "0.707 hides modes without a receptance peak); the table says how many it removed",
+    )
     p.add_argument("--shapes", action="store_true", help="include mode shapes in --json output")
     p.add_argument(
         "--normalize",
@@ -267,8 +274,19 @@ def cmd_modes(args) -> int:
     speed = _speed(args, model)
     st = assemble_structure(model)
     sys_, point = _system(args, model, speed)
-    modes = modal_analysis(sys_, n_modes=args.n_modes, fmax_hz=args.fmax_hz)
+    modes = modal_analysis(sys_, n_modes=args.n_modes, fmax_hz=args.fmax_hz, h_max=args.h_max)
     rows = _mode_rows(modes, node_labels(model), st.M)
+    roots = {
+        "n_listed": len(modes),
+        "n_modes": args.n_modes,
+        "fmax_hz": args.fmax_hz,
+        "h_max": args.h_max,
+        "n_removed_by_h_max": modes.n_filtered,
+        "n_overdamped": modes.n_overdamped,
+        "n_rigid": modes.n_rigid,
+        "method": modes.method,
+        "counters": dict(modes.outcome.counters),
+    }
     if args.shapes:
         for k, r in enumerate(rows):
             r["shape"] = _shape_json(modes, k, args.normalize)
@@ -278,7 +296,12 @@ def cmd_modes(args) -> int:
         for f in plot_mode_shapes(model, modes, d, normalize=args.normalize):
             print(f"wrote {f}")
     if args.json:
-        out = {"speed_rad_s": speed, "thrust_bearing": point is not None, "modes": rows}
+        out = {
+            "speed_rad_s": speed,
+            "thrust_bearing": point is not None,
+            "modes": rows,
+            "roots": roots,
+        }
         if point is not None:
             out["equilibrium"] = _equilibrium_json(point.equilibrium)
             out["axial_mode"] = int(np.argmax(modes.axial_participation)) + 1
@@ -312,7 +335,25 @@ def cmd_modes(args) -> int:
             ".4g",
         )
     )
+    print(_roots_line(modes, args))
     return 0
+
+
+def _roots_line(modes, args) -> str:
+    """What the filters removed and which eigen-solver path ran (issue 9: nothing silent)."""
+    limits = [f"first {args.n_modes}"] if args.n_modes else []
+    if args.fmax_hz is not None:
+        limits.append(f"f <= {args.fmax_hz:g} Hz")
+    if args.h_max is not None:
+        limits.append(f"h <= {args.h_max:g}")
+    text = f"{len(modes)} modes listed ({', '.join(limits) or 'all'})"
+    if args.h_max is not None:
+        text += f"; --h-max removed {modes.n_filtered} oscillating root(s)"
+    text += (
+        f"; not listed: {modes.n_overdamped} overdamped/aperiodic root(s) (real, or h >= 0.99), "
+        f"{modes.n_rigid} rigid-body root(s); solver: {modes.method}"
+    )
+    return text
 
 
 def cmd_campbell(args) -> int:
@@ -337,32 +378,36 @@ def cmd_campbell(args) -> int:
                         "track": j + 1,
                         "frequency_hz": res.frequency_hz[:, j],
                         "h": res.h[:, j],
-                        "whirl": ["forward" if w > 0 else "backward" for w in res.whirl[:, j]],
+                        "whirl": [row[j] or None for row in res.whirl_class],
                         "mac": res.mac[:, j],
                         "critical_speeds_rad_s": res.critical_speeds_rad_s[j],
                     }
-                    for j in range(res.frequency_hz.shape[1])
+                    for j in range(res.n_tracks)
                 ],
             }
         )
         return 0
     print(
-        f"{model.name}: Campbell diagram, {speeds.size} speeds, "
-        f"{res.frequency_hz.shape[1]} tracked modes"
+        f"{model.name}: Campbell diagram, {speeds.size} speeds, {res.n_tracks} mode tracks "
+        f"(a track opens where its mode starts to oscillate or enters the lowest {args.n_modes}, "
+        "and closes where it leaves them)"
     )
     pick = np.unique(np.linspace(0, speeds.size - 1, min(6, speeds.size)).round().astype(int))
-    hdr = ["track", "whirl@max"] + [f"{res.speed_rpm[i]:.0f} rpm" for i in pick] + ["1X crit [rpm]"]
+    hdr = ["track", "whirl@last"] + [f"{res.speed_rpm[i]:.0f} rpm" for i in pick]
+    hdr += ["1X crit [rpm]"]
     rows = []
-    for j in range(res.frequency_hz.shape[1]):
+    for j in range(res.n_tracks):
         crit = ", ".join(f"{c / RPM:.0f}" for c in res.critical_speeds_rad_s[j]) or "-"
-        rows.append(
-            [j + 1, "FW" if res.whirl[-1, j] > 0 else "BW"]
-            + [f"{res.frequency_hz[i, j]:.2f}" for i in pick]
-            + [crit]
-        )
-    print("damped frequency [Hz] per track:")
+        present = np.flatnonzero(np.isfinite(res.frequency_hz[:, j]))
+        last = res.whirl_class[present[-1]][j] if present.size else "-"
+        cells = [
+            f"{res.frequency_hz[i, j]:.2f}" if np.isfinite(res.frequency_hz[i, j]) else "-"
+            for i in pick
+        ]
+        rows.append([j + 1, last, *cells, crit])
+    print("damped frequency [Hz] per track ('-': track absent at that speed):")
     print(format_table(hdr, rows))
-    print(f"lowest MAC between consecutive speeds: {res.mac[1:].min():.3f}")
+    print(f"lowest MAC between consecutive speeds: {np.nanmin(res.mac[1:], initial=1.0):.3f}")
     return 0
 
 

@@ -26,7 +26,7 @@ from solver.coupled.machine import Machine
 from solver.coupled.system import bearing_linearization, coupled_system
 from solver.fe.assembly import LinearSystem
 from solver.linear.harmonic import unbalance_force
-from solver.linear.mac import track
+from solver.linear.mac import take_tracked, track
 from solver.linear.modal import ModalResult, classify_direction, modal_analysis
 from solver.thrust import Linearization
 
@@ -180,10 +180,8 @@ def load_sweep(
                 progress(done, loads.size)
     points = tuple(p for p in pts if p is not None)
     t0 = time.perf_counter()
-    idx, macs = track(
-        [p.modes.shapes for p in points], min(n_modes, min(len(p.modes) for p in points))
-    )
-    take = lambda f: np.array([f(p)[idx[k]] for k, p in enumerate(points)])
+    idx, macs = track([p.modes.shapes for p in points], n_modes)
+    take = lambda f: take_tracked([f(p) for p in points], idx)  # noqa: E731
     ub = [_unbalance_collar(machine, p.system) for p in points]
     timings["unbalance"] = time.perf_counter() - t0
     arr = lambda f: np.array([f(p) for p in points])
@@ -201,7 +199,7 @@ def load_sweep(
         h=take(lambda m: m.modes.h),
         axial_participation=take(lambda m: m.modes.axial_participation),
         direction=[
-            [classify_direction(p.modes.energy_share[j]) for j in idx[k]]
+            [classify_direction(p.modes.energy_share[j]) if j >= 0 else "" for j in idx[k]]
             for k, p in enumerate(points)
         ],
         mac=macs,

@@ -33,23 +33,70 @@ def match_modes(prev: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return order, vals
 
 
-def track(shapes_seq: list[np.ndarray], n_track: int) -> tuple[np.ndarray, np.ndarray]:
-    """Track ``n_track`` modes through a sequence of shape sets (each (m_k, n), m_k ≥ n_track).
+MAC_MIN = 0.5  # a track continues only through a shape this similar; otherwise it closes
 
-    Returns ``(index, mac_values)``, both (n_steps, n_track): ``index[s, j]`` is the row of
-    step ``s`` that continues track ``j`` (step 0 is the identity). Matching compares with
-    the previous step's shapes of each track, so tracks follow shapes that evolve slowly
-    along the sweep, across frequency crossings.
+
+def track(
+    shapes_seq: list[np.ndarray], n_open: int, mac_min: float = MAC_MIN
+) -> tuple[np.ndarray, np.ndarray]:
+    """Track modes through a sequence of shape sets (each (m_k, n), sorted by frequency).
+
+    At every step the open tracks are matched one-to-one to the new shapes by MAC (optimal
+    assignment against each track's previous shape, so tracks follow shapes that evolve
+    slowly across frequency crossings). A track whose best partner has MAC < ``mac_min``
+    closes (its mode left the computed set, e.g. became overdamped); a shape among the
+    first ``n_open`` of its step that continues no track opens a new one (a mode that
+    appears along the sweep). Step 0 opens its first ``n_open`` shapes in order.
+
+    Returns ``(index, mac_values)``, both (n_steps, n_tracks): ``index[s, j]`` is the row
+    of step ``s`` that continues track ``j`` or −1 where the track is absent; MAC is NaN
+    there (1 where a track opens).
     """
     n_steps = len(shapes_seq)
-    index = np.zeros((n_steps, n_track), dtype=int)
-    vals = np.ones((n_steps, n_track))
-    index[0] = np.arange(n_track)
-    ref = shapes_seq[0][:n_track]
-    for s in range(1, n_steps):
-        cand = shapes_seq[s]
-        order, v = match_modes(ref, cand)
-        index[s] = order
-        vals[s] = v
-        ref = cand[order]
-    return index, vals
+    cols: list[list[int]] = []  # per track: row index per step (−1 absent)
+    vals: list[list[float]] = []
+    open_tracks: dict[int, np.ndarray] = {}  # track id -> last shape
+    for s in range(n_steps):
+        cand = np.atleast_2d(shapes_seq[s])
+        taken = np.zeros(cand.shape[0], bool)
+        matched: dict[int, tuple[int, float]] = {}
+        if open_tracks and cand.shape[0]:
+            ids = list(open_tracks)
+            M = mac(np.array([open_tracks[t] for t in ids]), cand)
+            rows, cs = linear_sum_assignment(-M)
+            for r, c in zip(rows, cs, strict=True):
+                if M[r, c] >= mac_min:
+                    matched[ids[r]] = (int(c), float(M[r, c]))
+                    taken[c] = True
+        for t in list(open_tracks):
+            if t in matched:
+                c, v = matched[t]
+                cols[t].append(c)
+                vals[t].append(v)
+                open_tracks[t] = cand[c]
+            else:
+                cols[t].append(-1)
+                vals[t].append(np.nan)
+                del open_tracks[t]
+        for c in range(min(n_open, cand.shape[0])):
+            if not taken[c]:
+                t = len(cols)
+                cols.append([-1] * s + [c])
+                vals.append([np.nan] * s + [1.0])
+                open_tracks[t] = cand[c]
+        for t in range(len(cols)):  # closed tracks stay absent
+            if len(cols[t]) < s + 1:
+                cols[t].append(-1)
+                vals[t].append(np.nan)
+    if not cols:
+        return np.zeros((n_steps, 0), int), np.zeros((n_steps, 0))
+    return np.array(cols, dtype=int).T, np.array(vals, dtype=float).T
+
+
+def take_tracked(values_seq: list[np.ndarray], index: np.ndarray) -> np.ndarray:
+    """Gather per-step values (each (m_k,)) along tracks: (n_steps, n_tracks), NaN where absent."""
+    out = np.full(index.shape, np.nan)
+    for s, v in enumerate(values_seq):
+        ok = index[s] >= 0
+        out[s, ok] = np.asarray(v, float)[index[s, ok]]
+    return out

@@ -2,8 +2,26 @@
 
 State space ``z = [q̇; q]``, ``ż = A z`` with ``A = [[−M⁻¹C, −M⁻¹K], [I, 0]]``; eigenvalues
 ``λ = −h|λ| ± i ω_d``: damped frequency ``Im λ / 2π``, non-dimensional damping
-``h = −Re λ / |λ|`` (Lalanne & Ferraris §3.3). One mode per conjugate pair (Im λ > 0);
-overdamped (real) roots are counted, rigid-body roots (|λ| below ``RIGID_TOL``) dropped.
+``h = −Re λ / |λ|`` (Lalanne & Ferraris §3.3). One mode per conjugate pair (Im λ > 0):
+every oscillating root is listed by default; overdamped roots (real, or aperiodic:
+``h ≥ H_APERIODIC = 0.99``, whose amplitude falls by more than e^-44 within one period, so
+no oscillation can be observed — e.g. the journal-damper roots λ ≈ −7·10⁴ ± 11i s⁻¹ of the
+W501D at speed, h = 1 − 10⁻⁸) are counted, rigid-body roots (|λ| below ``RIGID_TOL``)
+counted and dropped. Explicit filters
+(``h_max``, ``fmax_hz``, ``n_modes``) report how many oscillating roots they removed.
+
+Note on strongly damped modes: a mode with h ≥ 1/√2 has no resonance peak in its
+receptance (the modal FRF magnitude decreases monotonically), so it does not show up as a
+peak in an unbalance or FRF plot, yet it still oscillates and is listed; ``h_max=2**-0.5``
+hides such modes on request.
+
+Whirl (lateral orbits, spin along +y): per node the orbit ratio
+``r = −2 Im(U W*) / (|U|² + |W|²)`` (±1 circular forward/backward, 0 flat). The
+amplitude-weighted forward and backward shares F and B classify a mode: ``planar`` when
+F + B < ``WHIRL_PLANAR`` (orbits nearly flat, e.g. every mode at 0 rpm on isotropic
+supports), ``mixed`` when the smaller share exceeds ``WHIRL_MIXED`` of F + B (parts of the
+rotor whirl forward, parts backward), else ``forward``/``backward``; an axial mode
+(axial kinetic-energy share ≥ ``AXIAL_SHARE``) is ``axial``. ``whirl_ratio = F − B``.
 
 A DOF that carries no stiffness and no damping coupling at all (the axial DOF before the
 thrust bearing is attached) is a decoupled rigid-body DOF: it is removed from the
@@ -18,12 +36,16 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
+from solver._blas import single_threaded
 from solver.fe.assembly import LinearSystem
+from solver.status import Outcome, SolverError, Status
 
 RIGID_TOL = 1e-2  # rad/s: |λ| below this is a rigid-body root, not a mode
 DIRECTION_SHARE = 0.6  # lateral energy share above which a mode is "horizontal"/"vertical"
 AXIAL_SHARE = 0.5  # kinetic-energy share of the axial DOF above which a mode is "axial"
-H_OVERDAMPED = 2**-0.5  # h ≥ 1/√2: no resonance peak in the receptance; counted as overdamped
+WHIRL_PLANAR = 0.1  # F + B below this: orbits flatter than ~1:20 (minor/major), "planar"
+WHIRL_MIXED = 0.25  # smaller whirl share above this fraction of F + B: "mixed"
+H_APERIODIC = 0.99  # h at and above which a complex pair is aperiodic (decays e^-44 per period)
 ARNOLDI_SHIFT = -1.0  # rad/s: shift-invert point (off 0 so free-free rotors factor too)
 ARNOLDI_TOL = 1e-13  # relative accuracy of the Arnoldi Ritz values
 ARNOLDI_MAX_FRACTION = 0.4  # beyond this share of all roots, a dense eig is cheaper
@@ -52,6 +74,9 @@ class ModalResult:
     n_nodes: int
     n_overdamped: int
     n_rigid: int
+    n_filtered: int = 0  #: oscillating roots inside the frequency window removed by h_max
+    method: str = "dense"  #: "arnoldi" (shift-invert subset, proven complete) or "dense"
+    outcome: Outcome = Outcome()  #: status, message (why a path ran) and work counters
 
     def __len__(self) -> int:
         return self.frequency_hz.size
@@ -96,20 +121,27 @@ def state_matrix(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> np.ndarray:
     return A
 
 
+@single_threaded
 def modal_analysis(
-    sys: LinearSystem, n_modes: int | None = None, fmax_hz: float | None = None
+    sys: LinearSystem,
+    n_modes: int | None = None,
+    fmax_hz: float | None = None,
+    h_max: float | None = None,
 ) -> ModalResult:
     """Damped complex modes of a linear system, sorted by damped frequency.
 
-    ``n_modes`` keeps the first modes, ``fmax_hz`` those below a frequency. When a subset
-    is asked for, the roots closest to the origin come from shift-invert Arnoldi (ARPACK)
-    on the exact state matrix, ``(A − σI)⁻¹`` applied through one LU of
-    ``Q(σ) = σ² M + σ C + K`` — exact to 1e-12 and several times faster than a dense
-    ``eig`` of the 2n x 2n state matrix, which remains the path for all modes and the
-    fallback whenever the subset cannot be proven complete.
+    ``n_modes`` keeps the first modes, ``fmax_hz`` those below a frequency, ``h_max`` those
+    with h ≤ h_max (default: every oscillating root, h < ``H_APERIODIC``); ``n_filtered`` on the result
+    counts the oscillating roots the ``h_max`` filter removed from the listed window. When a
+    subset is asked for, the roots closest to the origin come from shift-invert Arnoldi
+    (ARPACK) on the exact state matrix, ``(A − σI)⁻¹`` applied through one LU of
+    ``Q(σ) = σ² M + σ C + K`` — exact to 1e-12 and several times faster than a dense ``eig``
+    of the 2n x 2n state matrix, which remains the path for all modes and the fallback
+    whenever the subset cannot be proven complete; ``method`` and ``outcome`` say which path
+    ran, why, and its work (Arnoldi rounds, operator applications).
 
-    Roots with ``h ≥ H_OVERDAMPED = 1/√2`` are counted as overdamped, not listed: their
-    receptance has no resonance peak (e.g. the high-frequency tail of Rayleigh damping).
+    Raises :class:`solver.status.SolverError` when the eigenproblem cannot be solved (e.g. a
+    singular mass matrix).
     """
     n = sys.n_dof
     keep = ~_decoupled_dofs(sys)
@@ -117,69 +149,99 @@ def modal_analysis(
     M = sys.M[np.ix_(idx, idx)]
     C = sys.C[np.ix_(idx, idx)]
     K = sys.K[np.ix_(idx, idx)]
+    if not (np.all(np.isfinite(M)) and np.all(np.isfinite(C)) and np.all(np.isfinite(K))):
+        raise SolverError("modal analysis: the system matrices contain NaN or inf")
     found = None
+    counters: dict[str, int] = {
+        "arnoldi_rounds": 0, "operator_applications": 0, "dense_eigvals": 0, "dense_eig": 0,
+    }  # fmt: skip
+    why = ""
     if n_modes is not None or fmax_hz is not None:
-        found = _arnoldi_subset(M, C, K, n_modes, fmax_hz)
+        found, why = _arnoldi_subset(M, C, K, n_modes, fmax_hz, h_max, counters)
+    method = "arnoldi"
     if found is None:
-        lam_all, Z = sla.eig(state_matrix(M, C, K), check_finite=False, overwrite_a=True)
-        sel, n_over, n_rig = _select(lam_all, n_modes, fmax_hz)
-        found = (lam_all[sel], Z[idx.size :, sel].T, n_over, n_rig)
-    lam_sel, vecs, n_over, n_rig = found
+        method = "dense"
+        try:
+            lam_all, Z = sla.eig(state_matrix(M, C, K), check_finite=False, overwrite_a=True)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise SolverError(
+                f"modal analysis failed: the {2 * idx.size}x{2 * idx.size} state matrix could not "
+                f"be built or decomposed ({exc}); check masses and inertias in the model"
+            ) from None
+        counters["dense_eig"] = 1
+        sel, n_over, n_rig, n_filt = _select(lam_all, n_modes, fmax_hz, h_max)
+        found = (lam_all[sel], Z[idx.size :, sel].T, n_over, n_rig, n_filt)
+    lam_sel, vecs, n_over, n_rig, n_filt = found
     X = np.zeros((lam_sel.size, n), dtype=complex)
     X[:, idx] = vecs
     shapes = normalize_max(X, sys.n_nodes)
     share = energy_shares(shapes, sys.M, sys.n_nodes)
-    whirl_ratio = whirl_ratios(shapes, sys.n_nodes)
+    fwd, bwd = whirl_shares(shapes, sys.n_nodes)
+    message = "shift-invert Arnoldi subset, proven complete" if method == "arnoldi" else (
+        "dense eig of the state matrix" + (f" ({why})" if why else ""))  # fmt: skip
     return ModalResult(
         eigenvalues=lam_sel,
         frequency_hz=lam_sel.imag / (2 * np.pi),
         h=-lam_sel.real / np.abs(lam_sel),
         shapes=shapes,
         energy_share=share,
-        whirl_ratio=whirl_ratio,
+        whirl_ratio=fwd - bwd,
         direction=tuple(classify_direction(s) for s in share),
-        whirl=tuple("forward" if r > 0 else "backward" for r in whirl_ratio),
+        whirl=tuple(
+            classify_whirl(f, b, s) for f, b, s in zip(fwd, bwd, share[:, 2], strict=True)
+        ),
         speed_rad_s=sys.speed_rad_s,
         n_nodes=sys.n_nodes,
         n_overdamped=n_over,
         n_rigid=n_rig + 2 * int((~keep).sum()),
+        n_filtered=n_filt,
+        method=method,
+        outcome=Outcome(Status.OK, message, counters),
     )
 
 
-def _select(lam: np.ndarray, n_modes: int | None, fmax_hz: float | None):
-    """Indices of the listed modes (Im λ > 0, h < H_OVERDAMPED) by Im λ, and the counts of
-    overdamped and rigid-body roots."""
+def _select(lam: np.ndarray, n_modes: int | None, fmax_hz: float | None, h_max: float | None):
+    """Indices of the listed modes (Im λ > 0, h ≤ h_max) sorted by Im λ, and the counts of
+    overdamped roots, rigid-body roots and oscillating roots removed by ``h_max`` inside the
+    listed frequency window."""
     mag = np.abs(lam)
     rigid = mag < RIGID_TOL
     h = -lam.real / np.where(mag == 0, 1.0, mag)
-    osc = (~rigid) & (lam.imag > 1e-9 * np.maximum(mag, 1.0)) & (h < H_OVERDAMPED)
+    cplx = lam.imag > 1e-9 * np.maximum(mag, 1.0)
+    osc = (~rigid) & cplx & (h < H_APERIODIC)
     n_over = int(np.sum((~rigid) & (np.abs(lam.imag) <= 1e-9 * np.maximum(mag, 1.0))))
-    n_over += int(np.sum((~rigid) & (lam.imag > 1e-9 * np.maximum(mag, 1.0)) & (h >= H_OVERDAMPED)))
-    sel = np.flatnonzero(osc)
-    sel = sel[np.argsort(lam.imag[sel], kind="stable")]
+    n_over += int(np.sum((~rigid) & cplx & (h >= H_APERIODIC)))
+    cand = np.flatnonzero(osc)
+    cand = cand[np.argsort(lam.imag[cand], kind="stable")]
     if fmax_hz is not None:
-        sel = sel[lam.imag[sel] / (2 * np.pi) <= fmax_hz]
-    if n_modes is not None:
-        sel = sel[:n_modes]
-    return sel, n_over, int(rigid.sum())
+        cand = cand[lam.imag[cand] / (2 * np.pi) <= fmax_hz]
+    passed = cand if h_max is None else cand[h[cand] <= h_max]
+    sel = passed[:n_modes] if n_modes is not None else passed
+    n_filt = 0
+    if h_max is not None:
+        top = lam.imag[sel[-1]] if (n_modes is not None and sel.size == n_modes) else np.inf
+        n_filt = int(np.sum((h[cand] > h_max) & (lam.imag[cand] <= top)))
+    return sel, n_over, int(rigid.sum()), n_filt
 
 
-def _arnoldi_subset(M, C, K, n_modes, fmax_hz):
-    """Lowest modes by shift-invert Arnoldi, or None when completeness is not proven.
+def _arnoldi_subset(M, C, K, n_modes, fmax_hz, h_max, counters):
+    """Lowest modes by shift-invert Arnoldi, or (None, reason) when completeness is not proven.
 
-    Arnoldi returns the k roots nearest σ; every listed mode (h < H_OVERDAMPED) with
-    ``Im λ ≤ ω`` has ``|λ| ≤ ω / sqrt(1 − H_OVERDAMPED²)``, so the subset is complete
-    when that radius lies inside the largest |λ − σ| found. Otherwise k is doubled.
+    Arnoldi returns the k roots nearest σ. Every listed mode (``h < H_APERIODIC``, or
+    ``h ≤ h_max`` if smaller) with ``Im λ ≤ ω`` has ``|λ| ≤ ω / sqrt(1 − h²)``, so the subset
+    is complete when that radius lies inside the largest |λ − σ| found; otherwise k is
+    doubled, and past ``ARNOLDI_MAX_FRACTION`` of the roots the dense path is cheaper.
     """
     n = M.shape[0]
     sigma = ARNOLDI_SHIFT
     try:
         lu = sla.lu_factor(sigma * sigma * M + sigma * C + K, check_finite=False)
     except (ValueError, np.linalg.LinAlgError):
-        return None
+        return None, "Q(σ) could not be factored"
     CsM = C + sigma * M
 
     def matvec(z):
+        counters["operator_applications"] += 1
         z1, z2 = z[:n], z[n:]
         b = sla.lu_solve(lu, -(M @ z1) - CsM @ z2, check_finite=False)
         return np.concatenate([z2 + sigma * b, b])
@@ -187,25 +249,37 @@ def _arnoldi_subset(M, C, K, n_modes, fmax_hz):
     op = LinearOperator((2 * n, 2 * n), matvec=matvec, dtype=float)
     want = n_modes if n_modes is not None else 8
     k = min(2 * want + 24, 2 * n - 2)
-    cos_h = np.sqrt(1.0 - H_OVERDAMPED**2)
-    while k < ARNOLDI_MAX_FRACTION * 2 * n:
-        try:
-            mu, V = eigs(op, k=k, tol=ARNOLDI_TOL, ncv=min(2 * n, 2 * k + 20), v0=np.ones(2 * n))
-        except ArpackNoConvergence:
-            return None
-        lam = sigma + 1.0 / mu
-        radius = np.abs(lam - sigma).max()
-        sel, n_over, n_rig = _select(lam, n_modes, fmax_hz)
-        if n_modes is not None and sel.size == n_modes:
-            needed = lam.imag[sel[-1]] / cos_h + abs(sigma)
-        elif fmax_hz is not None and (n_modes is None or sel.size < n_modes):
-            needed = 2 * np.pi * fmax_hz / cos_h + abs(sigma)
-        else:
-            needed = np.inf
-        if needed < radius * (1 - 1e-9):
-            return lam[sel], V[n:, sel].T, n_over, n_rig
-        k *= 2
-    return None
+    if k >= ARNOLDI_MAX_FRACTION * 2 * n:
+        return None, "the subset is too large a share of the roots for Arnoldi"
+    h_bound = H_APERIODIC if h_max is None else min(h_max, H_APERIODIC)
+    cos_h = np.sqrt(1.0 - h_bound**2)
+    counters["arnoldi_rounds"] += 1
+    try:
+        mu, V = eigs(op, k=k, tol=ARNOLDI_TOL, ncv=min(2 * n, 2 * k + 20), v0=np.ones(2 * n))
+    except ArpackNoConvergence:
+        return None, f"ARPACK did not converge with k = {k}"
+    lam = sigma + 1.0 / mu
+    radius = np.abs(lam - sigma).max()
+    sel, n_over, n_rig, n_filt = _select(lam, n_modes, fmax_hz, h_max)
+    if n_modes is not None and sel.size == n_modes:
+        needed = lam.imag[sel[-1]] / cos_h + abs(sigma)
+    elif fmax_hz is not None and (n_modes is None or sel.size < n_modes):
+        needed = 2 * np.pi * fmax_hz / cos_h + abs(sigma)
+    else:
+        needed = np.inf
+    if needed < radius * (1 - 1e-9):
+        return (lam[sel], V[n:, sel].T, n_over, n_rig, n_filt), ""
+    # The disc bound is loose for strongly damped roots: check completeness against the
+    # dense spectrum (eigenvalues only, about a third of a full eig).
+    counters["dense_eigvals"] = counters.get("dense_eigvals", 0) + 1
+    lam_all = sla.eigvals(state_matrix(M, C, K), check_finite=False, overwrite_a=True)
+    want_sel, n_over, n_rig, n_filt = _select(lam_all, n_modes, fmax_hz, h_max)
+    wanted = lam_all[want_sel]
+    dist = np.abs(wanted[:, None] - lam[sel][None, :]) if sel.size else np.zeros((wanted.size, 0))
+    tol = 1e-8 * np.maximum(np.abs(wanted), 1.0)
+    if sel.size == wanted.size and (sel.size == 0 or np.all(dist.min(axis=1) <= tol)):
+        return (lam[sel], V[n:, sel].T, n_over, n_rig, n_filt), ""
+    return None, "a wanted root lies outside the Arnoldi subset"
 
 
 def _translational(n_nodes: int) -> np.ndarray:
@@ -281,17 +355,37 @@ def classify_direction(share: np.ndarray) -> str:
     return "both"
 
 
-def whirl_ratios(X: np.ndarray, n_nodes: int) -> np.ndarray:
-    """Amplitude-weighted whirl sense in [−1, 1] of each shape (+ forward with spin +y).
+def whirl_shares(X: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Amplitude-weighted forward and backward whirl shares (F, B) of each shape, each (m,).
 
     For ``u = Re(U e^{iωt})``, ``w = Re(W e^{iωt})``, a forward (spin-wise, +z toward +x)
-    circular orbit has ``U = −i W``; the ratio is ``−2 Σ Im(U W*) / Σ(|U|² + |W|²)``.
+    circular orbit has ``U = −i W``; per node ``r = −2 Im(U W*) / (|U|² + |W|²)`` and
+    ``F = Σ w max(r, 0) / Σ w``, ``B = Σ w max(−r, 0) / Σ w`` with ``w = |U|² + |W|²``.
     """
     U = X[:, 0 : 4 * n_nodes : 4]
     W = X[:, 1 : 4 * n_nodes : 4]
-    num = -2.0 * np.imag(U * W.conj()).sum(axis=1)
+    num = -2.0 * np.imag(U * W.conj())  # = w r per node
     den = (np.abs(U) ** 2 + np.abs(W) ** 2).sum(axis=1)
-    return num / np.where(den == 0, 1.0, den)
+    den = np.where(den == 0, 1.0, den)
+    return np.maximum(num, 0).sum(axis=1) / den, np.maximum(-num, 0).sum(axis=1) / den
+
+
+def whirl_ratios(X: np.ndarray, n_nodes: int) -> np.ndarray:
+    """Amplitude-weighted whirl sense ``F − B`` in [−1, 1] (+1 circular forward)."""
+    f, b = whirl_shares(X, n_nodes)
+    return f - b
+
+
+def classify_whirl(forward: float, backward: float, axial_share: float = 0.0) -> str:
+    """'forward', 'backward', 'mixed', 'planar' or 'axial' (see the module docstring)."""
+    if axial_share >= AXIAL_SHARE:
+        return "axial"
+    tot = forward + backward
+    if tot < WHIRL_PLANAR:
+        return "planar"
+    if min(forward, backward) > WHIRL_MIXED * tot:
+        return "mixed"
+    return "forward" if forward > backward else "backward"
 
 
 def region_shares(shape: np.ndarray, M: np.ndarray, node_regions: list[str]) -> dict[str, float]:

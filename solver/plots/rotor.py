@@ -84,7 +84,7 @@ def draw_campbell(ax, res, current_speed_rad_s: float | None = None) -> None:
     critical speeds (x), optionally the current speed marked."""
     rpm = res.speed_rpm
     for j in range(res.frequency_hz.shape[1]):
-        f = res.frequency_hz[:, j]
+        f = res.frequency_hz[:, j]  # NaN where the track is absent: gaps in the lines
         fw = res.whirl[:, j] > 0
         ax.plot(rpm, f, color="0.8", lw=0.6)
         ax.plot(np.where(fw, rpm, np.nan), f, color="tab:blue", lw=1.4)

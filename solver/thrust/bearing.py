@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver._blas import single_threaded
 from solver.thrust import film, pad, reynolds
 from solver.thrust.spec import PadSet, ThrustBearingSpec
 
@@ -110,6 +111,7 @@ def _side_loads(side, sol, shape):
     )
 
 
+@single_threaded
 def evaluate(
     spec: ThrustBearingSpec,
     state,
@@ -232,6 +234,7 @@ class BatchResult:
         return np.stack([self.fy_n, self.mx_nm, self.mz_nm], axis=1)
 
 
+@single_threaded
 def _batch_chunk(spec, states, omega):
     N = states.shape[0]
     tot = np.zeros((3, N))
@@ -308,6 +311,7 @@ class PadMoments:
     reynolds_solves: int
 
 
+@single_threaded
 def pad_moments(spec: ThrustBearingSpec, state, beta, betadot, omega_rad_s: float) -> PadMoments:
     """Pad-dynamics entry point: films at *given* tilts ``beta`` and rates ``betadot``.
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from solver._blas import single_threaded
 from solver.thrust import bearing, pad
 from solver.thrust.spec import ThrustBearingSpec
 
@@ -63,6 +64,7 @@ class Linearization:
     reynolds_solves: int
 
 
+@single_threaded
 def side_constants(spec: ThrustBearingSpec, omega_rad_s: float) -> tuple[float, float]:
     """``C_side = W h_pivot^2`` (N m^2) of each side with aligned pads (exact similarity)."""
     out = []

@@ -35,7 +35,6 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import lapack
 
-from solver.thrust._blas import single_thread_blas
 
 LCP_MAX_ITER = 50  # active-set sweeps; an M-matrix LCP terminates long before this
 LCP_TOL = 1e-12  # relative tolerance on p and on the multiplier w when switching sets
@@ -181,22 +180,20 @@ class BandedCholesky:
     """Banded Cholesky factors of a batch of SPD pad matrices, reusable for extra RHS."""
 
     def __init__(self, ab: np.ndarray):
-        self.factors = []
-        with single_thread_blas():
-            for k in range(ab.shape[0]):
-                c, info = lapack.dpbtrf(ab[k].T, lower=0, overwrite_ab=1)
-                if info != 0:
-                    raise np.linalg.LinAlgError(f"pad matrix not positive definite (info={info})")
-                self.factors.append(c)
+        self.factors = []  # callers pin BLAS threads at the bearing-level entry (solver._blas)
+        for k in range(ab.shape[0]):
+            c, info = lapack.dpbtrf(ab[k].T, lower=0, overwrite_ab=1)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"pad matrix not positive definite (info={info})")
+            self.factors.append(c)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """Solve for ``rhs`` of shape (P, n_t-1, n_r-1) (one RHS per pad)."""
         shape = rhs.shape
         flat = rhs.reshape(shape[0], -1)
         out = np.empty_like(flat)
-        with single_thread_blas():
-            for k, c in enumerate(self.factors):
-                out[k], info = lapack.dpbtrs(c, flat[k], lower=0)
+        for k, c in enumerate(self.factors):
+            out[k], info = lapack.dpbtrs(c, flat[k], lower=0)
         return out.reshape(shape)
 
 

@@ -1,19 +1,25 @@
-"""Pin the OpenBLAS thread count while the small banded kernels run.
+"""The package's one BLAS-thread mechanism: pin OpenBLAS to one thread inside a kernel call.
 
 SPEC §3 measured multi-threaded BLAS making the 20x30 banded Cholesky factorizations about
 7x slower (thread start-up dominates a ~0.1 ms kernel); on the 2-core machines here the
-measured factor was 7.3x (0.84 ms vs 0.116 ms per pad). We have no ``threadpoolctl``, so
-this module finds the OpenBLAS libraries already loaded in the process (numpy's and
-scipy's wheels each ship one) and calls their ``*_set_num_threads`` entry points through
-:mod:`ctypes`. Outside Linux, or if no such library is loaded, pinning is a no-op and
-:data:`PINNING_AVAILABLE` is False (a performance, never a correctness, matter).
+measured factor was 7.3x (0.84 ms vs 0.116 ms per pad). Importing :mod:`solver` changes
+nothing in the host process (a notebook with torch, a Dask worker keeps its thread pools);
+the kernels that need it wrap their work in :func:`single_thread_blas` (a context manager)
+or :func:`single_threaded` (a decorator) at the entry point of the call, never per pad.
+
+``threadpoolctl`` enumerates the loaded libraries on every call (~0.1 ms); this module finds
+the OpenBLAS libraries loaded in the process once (numpy's and scipy's wheels each ship
+one) and calls their ``*_set_num_threads`` entry points through :mod:`ctypes` (~1 µs).
+Outside Linux, or if no such library is loaded, pinning is a no-op and
+:func:`pinning_available` is False (a performance, never a correctness, matter).
 """
 
 from __future__ import annotations
 
 import ctypes
 import re
-from collections.abc import Iterator
+import functools
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import lru_cache
 
@@ -73,3 +79,14 @@ def single_thread_blas() -> Iterator[None]:
     finally:
         for (setter, _), n in zip(ctl, saved, strict=True):
             setter(n)
+
+
+def single_threaded(fn: Callable) -> Callable:
+    """Decorator: run ``fn`` inside :func:`single_thread_blas`."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with single_thread_blas():
+            return fn(*args, **kwargs)
+
+    return wrapper
