@@ -17,8 +17,8 @@ Outside Linux, or if no such library is loaded, pinning is a no-op and
 from __future__ import annotations
 
 import ctypes
-import re
 import functools
+import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import lru_cache

@@ -61,7 +61,11 @@ class Outcome:
 
     def as_dict(self) -> dict:
         """JSON record: ``{"status", "message", "counters"}``."""
-        return {"status": str(self.status), "message": self.message, "counters": dict(self.counters)}
+        return {
+            "status": str(self.status),
+            "message": self.message,
+            "counters": dict(self.counters),
+        }
 
 
 class SolverError(RuntimeError):

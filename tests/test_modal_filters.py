@@ -192,3 +192,31 @@ print(json.dumps([before, after, inside, again, pinning_available()]))
     assert before == after == again
     if available and before:
         assert set(inside.values()) == {1}
+
+
+def test_absurd_model_value_stops_at_the_loader(tmp_path):
+    """A well-formed but absurd diameter is a model error naming file, entry and range."""
+    text = (ROOT / "assets" / "examples" / "two_disk" / "rotor.toml").read_text()
+    bad = text.replace('od_m = 0.05, label = "shaft" },  # nodes 2-3', 'od_m = 1e-300, label = "shaft" },  # nodes 2-3', 1)  # fmt: skip
+    assert bad != text
+    (tmp_path / "rotor.toml").write_text(bad)
+    out = subprocess.run(
+        [sys.executable, "-m", "solver.cli.main", "modes", "--model", str(tmp_path)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert out.returncode == 2
+    assert "shaft.elements[2].od_m" in out.stderr and ">= 0.001" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_solver_failure_is_one_line_exit_2():
+    """No physical equilibrium (load far beyond the film's capacity): a one-line error."""
+    out = subprocess.run(
+        [sys.executable, "-m", "solver.cli.main", "equilibrium", "--load-kn", "-3000"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ssv: equilibrium: ")
+    assert "no_root" in lines[0] or "film_failure" in lines[0]

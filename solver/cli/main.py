@@ -13,8 +13,11 @@ import os
 import pkgutil
 import sys
 
+import numpy as np
+
 import solver.cli as _pkg
 from solver.model.tomlread import ModelError
+from solver.status import SolverError
 
 _SKIP = {"main", "common"}
 
@@ -46,6 +49,12 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except ModelError as exc:
         print(f"ssv: model error: {exc}", file=sys.stderr)
+        return 2
+    except SolverError as exc:  # a computation with no physical result: one clear line
+        print(f"ssv: {args.command}: {exc.status}: {exc}", file=sys.stderr)
+        return 2
+    except np.linalg.LinAlgError as exc:  # a numerical failure not yet typed by its kernel
+        print(f"ssv: {args.command}: numerical failure: {exc}", file=sys.stderr)
         return 2
     except ValueError as exc:  # bad option values (unknown DOF, speed outside a table, ...)
         print(f"ssv: error: {exc}", file=sys.stderr)

@@ -26,6 +26,7 @@ import scipy.linalg as sla
 
 from solver.coupled.machine import Machine
 from solver.fe.assembly import Structure, assemble_structure, gravity_vector
+from solver.status import Outcome, SolverError, Status
 from solver.thrust import BearingResult, evaluate, static_equilibrium
 
 TOL_ROT = 1e-11  # rad: Newton step tolerance on the collar rotations
@@ -37,7 +38,7 @@ FD_Y = 2e-8  # m
 MAX_BACKTRACK = 12  # step halvings when a Newton trial leaves the film
 
 
-class EquilibriumError(RuntimeError):
+class EquilibriumError(SolverError):
     """No physical coupled equilibrium (film failure, no root, no convergence)."""
 
 
@@ -152,10 +153,10 @@ def coupled_equilibrium(
         n_eval += 1
         n_sol += r.reynolds_solves
         if r.failed and raise_on_fail:
-            raise EquilibriumError(
+            raise EquilibriumError(Outcome(Status.FILM_FAILURE,
                 f"thrust film failed at {load_n / 1e3:.1f} kN (θ={x[0]:.3e} rad, ψ={x[1]:.3e} rad, "
                 f"y={x[2] * 1e6:.1f} µm): {r.message}"
-            )
+            ))  # fmt: skip
         return r
 
     def axial_root(theta, psi, y_guess, beta):
@@ -167,7 +168,9 @@ def coupled_equilibrium(
         n_eval += e.evaluations
         n_sol += e.reynolds_solves
         if e.status != "ok" or e.result is None:
-            raise EquilibriumError(f"no bearing equilibrium at {load_n / 1e3:.1f} kN: {e.message}")
+            raise EquilibriumError(
+                f"no bearing equilibrium at {load_n / 1e3:.1f} kN: {e.message}", Status.NO_ROOT
+            )
         return e.y_m, e.result.tilt_rad
 
     if start is not None:

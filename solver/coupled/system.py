@@ -13,6 +13,7 @@ import numpy as np
 from solver.coupled.equilibrium import CoupledEquilibrium
 from solver.coupled.machine import Machine
 from solver.fe.assembly import LinearSystem, Structure, linear_system
+from solver.status import SolverError, Status
 from solver.thrust import Linearization, linearize
 
 
@@ -38,7 +39,10 @@ def bearing_linearization(
         machine.thrust, eq.y_m, omega, eq.theta_rad, eq.psi_rad, beta0=eq.bearing.tilt_rad
     )
     if lin.failed:
-        raise RuntimeError(f"thrust film failed while linearizing at {eq.load_n / 1e3:.1f} kN")
+        raise SolverError(
+            f"thrust film failed while linearizing at {eq.load_n / 1e3:.1f} kN",
+            Status.FILM_FAILURE,
+        )
     return lin
 
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
+from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigs
 
 from solver._blas import single_threaded
 from solver.fe.assembly import LinearSystem
@@ -131,8 +131,9 @@ def modal_analysis(
     """Damped complex modes of a linear system, sorted by damped frequency.
 
     ``n_modes`` keeps the first modes, ``fmax_hz`` those below a frequency, ``h_max`` those
-    with h ≤ h_max (default: every oscillating root, h < ``H_APERIODIC``); ``n_filtered`` on the result
-    counts the oscillating roots the ``h_max`` filter removed from the listed window. When a
+    with h ≤ h_max (default: every oscillating root, h < ``H_APERIODIC``); ``n_filtered`` on
+    the result counts the oscillating roots the ``h_max`` filter removed from the listed
+    window. When a
     subset is asked for, the roots closest to the origin come from shift-invert Arnoldi
     (ARPACK) on the exact state matrix, ``(A − σI)⁻¹`` applied through one LU of
     ``Q(σ) = σ² M + σ C + K`` — exact to 1e-12 and several times faster than a dense ``eig``
@@ -187,9 +188,7 @@ def modal_analysis(
         energy_share=share,
         whirl_ratio=fwd - bwd,
         direction=tuple(classify_direction(s) for s in share),
-        whirl=tuple(
-            classify_whirl(f, b, s) for f, b, s in zip(fwd, bwd, share[:, 2], strict=True)
-        ),
+        whirl=tuple(classify_whirl(f, b, s) for f, b, s in zip(fwd, bwd, share[:, 2], strict=True)),
         speed_rad_s=sys.speed_rad_s,
         n_nodes=sys.n_nodes,
         n_overdamped=n_over,
@@ -258,6 +257,8 @@ def _arnoldi_subset(M, C, K, n_modes, fmax_hz, h_max, counters):
         mu, V = eigs(op, k=k, tol=ARNOLDI_TOL, ncv=min(2 * n, 2 * k + 20), v0=np.ones(2 * n))
     except ArpackNoConvergence:
         return None, f"ARPACK did not converge with k = {k}"
+    except ArpackError as exc:  # e.g. a numerically singular operator: the dense path decides
+        return None, f"ARPACK failed ({exc})"
     lam = sigma + 1.0 / mu
     radius = np.abs(lam - sigma).max()
     sel, n_over, n_rig, n_filt = _select(lam, n_modes, fmax_hz, h_max)

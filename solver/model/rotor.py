@@ -221,9 +221,13 @@ def load_rotor(path: str | Path) -> RotorModel:
     for t in root.tables("disks", required=False):
         d = Disk(
             node=node(t),
-            mass_kg=t.float("mass_kg", nonneg=True, unit="kg"),
-            Id_kg_m2=t.float("Id_kg_m2", nonneg=True, unit="kg m^2"),
-            Ip_kg_m2=t.float("Ip_kg_m2", nonneg=True, unit="kg m^2"),
+            mass_kg=t.float("mass_kg", nonneg=True, max=LIMITS["mass_kg"][1], unit="kg"),
+            Id_kg_m2=t.float(
+                "Id_kg_m2", nonneg=True, max=LIMITS["inertia_kg_m2"][1], unit="kg m^2"
+            ),
+            Ip_kg_m2=t.float(
+                "Ip_kg_m2", nonneg=True, max=LIMITS["inertia_kg_m2"][1], unit="kg m^2"
+            ),
             name=t.str("name", ""),
         )
         t.finish()
@@ -267,7 +271,7 @@ def load_rotor(path: str | Path) -> RotorModel:
         stations.setdefault(b.name, b.node)
 
     op = root.table("operating")
-    speed = op.float("speed_rpm", positive=True, unit="rpm") * RPM
+    speed = op.float("speed_rpm", positive=True, max=LIMITS["speed_rpm"][1], unit="rpm") * RPM
     gravity = op.float("gravity_m_s2", 9.81, nonneg=True, unit="m/s^2")
     op.finish()
 
@@ -323,16 +327,36 @@ def load_rotor(path: str | Path) -> RotorModel:
     )
 
 
+# Plausibility limits (issue 9): well-formed but absurd values stop at the loader with the
+# file, entry and range instead of ending as a solver failure. Wide on purpose: from
+# laboratory rigs to the largest turbine-generator trains.
+LIMITS = {
+    "length_m": (1e-4, 20.0),  # element length: 0.1 mm .. 20 m
+    "diameter_m": (1e-3, 10.0),  # outer diameters: 1 mm .. 10 m
+    "E_pa": (1e8, 1e13),  # polymers .. diamond
+    "G_pa": (1e7, 1e13),
+    "rho_kg_m3": (10.0, 25_000.0),  # foams .. osmium
+    "mass_kg": (0.0, 1e7),
+    "inertia_kg_m2": (0.0, 1e7),
+    "stiffness_n_m": (0.0, 1e14),
+    "damping_n_s_m": (0.0, 1e12),
+    "speed_rpm": (0.0, 1e6),
+}
+
+
 def _read_materials(root: Table) -> dict[str, Material]:
     out: dict[str, Material] = {}
     for t in root.tables("materials", min_length=1):
         name = t.str("name")
-        E = t.float("E_pa", positive=True, unit="Pa")
-        rho = t.float("rho_kg_m3", positive=True, unit="kg/m^3")
+        E = t.float("E_pa", positive=True, min=LIMITS["E_pa"][0], max=LIMITS["E_pa"][1], unit="Pa")
+        lo, hi = LIMITS["rho_kg_m3"]
+        rho = t.float("rho_kg_m3", positive=True, min=lo, max=hi, unit="kg/m^3")
         if t.has("G_pa") and t.has("nu"):
             raise t.error("G_pa", "give either G_pa or nu, not both")
         if t.has("G_pa"):
-            G = t.float("G_pa", positive=True, unit="Pa")
+            G = t.float(
+                "G_pa", positive=True, min=LIMITS["G_pa"][0], max=LIMITS["G_pa"][1], unit="Pa"
+            )
         else:
             nu = t.float("nu", 0.3, min=-0.99, max=0.5)
             G = E / (2.0 * (1.0 + nu))
@@ -344,10 +368,13 @@ def _read_materials(root: Table) -> dict[str, Material]:
 
 
 def _read_element(t: Table, materials: dict[str, Material], default: Material) -> Element:
-    L = t.float("length_m", positive=True, unit="m")
-    od = t.float("od_m", positive=True, unit="m")
+    L = t.float(
+        "length_m", positive=True, min=LIMITS["length_m"][0], max=LIMITS["length_m"][1], unit="m"
+    )
+    dlo, dhi = LIMITS["diameter_m"]
+    od = t.float("od_m", positive=True, min=dlo, max=dhi, unit="m")
     id_ = t.float("id_m", 0.0, nonneg=True, unit="m")
-    od_s = t.float("od_stiff_m", od, positive=True, unit="m")
+    od_s = t.float("od_stiff_m", od, positive=True, min=dlo, max=dhi, unit="m")
     id_s = t.float("id_stiff_m", id_, nonneg=True, unit="m")
     mat_name = t.str("material", default.name)
     label = t.str("label", "")
@@ -375,7 +402,9 @@ def _read_bearing(t: Table, node) -> JournalBearing:
     name = t.str("name")
     t.path = f"{t.path} ({name})"
     n = node(t)
-    speeds = t.floats("speed_rpm", nonneg=True, increasing=True, unit="rpm")
+    speeds = t.floats(
+        "speed_rpm", nonneg=True, max=LIMITS["speed_rpm"][1], increasing=True, unit="rpm"
+    )
     m = speeds.size
     k = np.zeros((m, 2, 2))
     c = np.zeros((m, 2, 2))
@@ -388,6 +417,8 @@ def _read_bearing(t: Table, node) -> JournalBearing:
             length=m,
             scalar_ok=True,
             positive=direct,
+            min=None if direct else -LIMITS["stiffness_n_m"][1],
+            max=LIMITS["stiffness_n_m"][1],
             unit="N/m",
         )
         c[:, i, j] = t.floats(
@@ -396,6 +427,8 @@ def _read_bearing(t: Table, node) -> JournalBearing:
             length=m,
             scalar_ok=True,
             nonneg=direct,
+            min=None if direct else -LIMITS["damping_n_s_m"][1],
+            max=LIMITS["damping_n_s_m"][1],
             unit="N s/m",
         )
     t.finish()

@@ -162,6 +162,8 @@ class Table:
         *,
         length: int | None = None,
         min_length: int = 1,
+        min: float | None = None,
+        max: float | None = None,
         positive: bool = False,
         nonneg: bool = False,
         increasing: bool = False,
@@ -185,7 +187,7 @@ class Table:
         if arr.size < min_length:
             raise self.error(key, f"expected at least {min_length} values, got {arr.size}")
         for i, x in enumerate(arr):
-            self._check_range(f"{key}[{i}]", float(x), None, None, positive, nonneg, unit)
+            self._check_range(f"{key}[{i}]", float(x), min, max, positive, nonneg, unit)
         if increasing and arr.size > 1 and not np.all(np.diff(arr) > 0):
             raise self.error(key, f"must be strictly increasing, got {arr.tolist()}")
         return arr
@@ -229,9 +231,9 @@ class Table:
         if nonneg and v < 0:
             raise self.error(key, f"must be >= 0{_unit(unit)}, got {v}")
         if lo is not None and v < lo:
-            raise self.error(key, f"must be >= {lo}{_unit(unit)}, got {v}")
+            raise self.error(key, f"must be >= {lo:g}{_unit(unit)}, got {v:g}")
         if hi is not None and v > hi:
-            raise self.error(key, f"must be <= {hi}{_unit(unit)}, got {v}")
+            raise self.error(key, f"must be <= {hi:g}{_unit(unit)}, got {v:g}")
 
 
 def _unit(unit: str) -> str:

@@ -31,6 +31,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from solver.status import SolverError, Status
 from solver.thrust import reynolds as rey
 
 NEWTON_MAX_ITER = 40  # sweeps; a failing pad is reported, never returned silently
@@ -244,7 +245,7 @@ def _aligned_factor(grid: rey.PadGrid, mu_of_frac) -> float:
     z = np.zeros(1)
     sol = solve_pads(grid, (h, z, z, z, z, z), 100.0, mu_of_frac, beta=guess)
     if not sol.converged[0]:
-        raise RuntimeError("aligned pad tilt equilibrium did not converge")
+        raise SolverError("aligned pad tilt equilibrium did not converge", Status.NOT_CONVERGED)
     return float(sol.beta[0] * grid.r_outer_m / h[0])
 
 
