@@ -1,18 +1,29 @@
-"""Explorer frame rate and slider-to-update latency with a connected headless Chromium.
+"""Explorer frame rates and latencies with a connected headless Chromium.
 
-    python benchmarks/explorer.py [--seconds 6] [--repeats 3]
+    python benchmarks/explorer.py [--seconds 5] [--repeats 3]
 
-Prints a table of medians: server frames pushed per second (bone poses of the skinned
-shaft + disk poses, each frame inside ``server.atomic()``), the time one frame takes to
-build and queue, the browser's own render rate (software WebGL here: it is the client,
-not the server, that limits what is seen), messages per frame, and the latency from a
-load-slider key press in the browser to the server holding the value and to the scene
-and GUI updated with the recomputed coupled point (debounce + computation included).
+Prints a table of medians over ``--repeats`` measurements:
+
+- page load: from ``page.goto`` to the server registering the client, and to every skinned
+  shaft part built in the browser (a fresh browser profile each time: a cold first visit);
+- animation: frames pushed by the server per second (bone poses of the skinned shaft + disk
+  poses, each frame inside ``server.atomic()``), the time one frame takes to build and
+  queue, the animation frames *received* by the browser per second (bone-pose messages per
+  bone, counted in the page as the websocket worker hands them over), the frames *drawn*
+  (browser render frames at which the applied shaft pose changed) and the browser's own
+  render rate (software WebGL here: the client, not the server, limits what is seen);
+- load slider: from a key press in the browser to the server holding the value, to the
+  server having applied the recomputed coupled point (debounce + computation), and to the
+  browser showing the new point's status line (the new modes are on the page).
+
+The end-to-end test (``tests/test_explorer_e2e.py``) checks correctness only; these
+numbers are measured here.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -26,19 +37,188 @@ from solver.cli.common import format_table  # noqa: E402
 from solver.paths import default_model_path  # noqa: E402
 
 VIEWPORT = {"width": 960, "height": 600}
+TIMEOUT_S = 120.0  # any one wait; generous so that a loaded machine gives numbers, not errors
+
+# Runs before the page's scripts: counts, per (mesh, bone), the bone-position messages the
+# websocket worker hands to the page (viser decodes the websocket in a Web Worker).
+JS_COUNT_RECEIVED = """(() => {
+  const rx = (window.__ssvRx = {});
+  const W = window.Worker;
+  window.Worker = class extends W {
+    constructor(...args) {
+      super(...args);
+      this.addEventListener("message", (e) => {
+        const d = e.data;
+        if (!d || d.type !== "message_batch") return;
+        for (const m of d.messages)
+          if (m.type === "SetBonePositionMessage") {
+            const k = m.name + "#" + m.bone_index;
+            rx[k] = (rx[k] || 0) + 1;
+          }
+      });
+    }
+  };
+})();"""
+JS_RECEIVED = "() => Object.assign({}, window.__ssvRx)"
+# True once every named skinned mesh is in the scene tree and built (its bones claimed)
+JS_SHAFT_BUILT = """(names) => {
+  const tree = window.__viserSceneTree?.getState() ?? {};
+  const skin = window.__viserMutable?.skinnedMeshState ?? {};
+  return names.every(n => n in tree && Object.entries(skin).some(
+    ([k, e]) => k.endsWith(n) && e.initialized));
+}"""
+# Browser render frames over `ms`, and how many of them showed a changed shaft pose
+JS_RENDER_WINDOW = """(ms) => new Promise(res => {
+  const skin = window.__viserMutable.skinnedMeshState;
+  const sig = () => JSON.stringify(Object.values(skin).map(e => e.poses.map(p => p.position)));
+  let n = 0, changed = 0, last = sig();
+  const t0 = performance.now();
+  const f = () => {
+    n++;
+    const s = sig();
+    if (s !== last) changed++;
+    last = s;
+    if (performance.now() - t0 < ms) requestAnimationFrame(f); else res([n, changed]);
+  };
+  requestAnimationFrame(f);
+})"""
 
 
-def _wait(pred, timeout: float) -> None:
+def _wait(pred, what: str, timeout: float = TIMEOUT_S) -> None:
     t_end = time.monotonic() + timeout
     while not pred():
         if time.monotonic() > t_end:
-            raise TimeoutError
-        time.sleep(0.01)
+            raise TimeoutError(f"{what} after {timeout:g} s")
+        time.sleep(0.005)
+
+
+def _median(xs: list[float]) -> float:
+    return statistics.median(xs) if xs else math.nan
+
+
+def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
+    shaft = [f"/rotor/{p.name}" for p in app.geom.shaft]
+    t_connect: list[float] = []
+    app.server.on_client_connect(lambda _c: t_connect.append(time.perf_counter()))
+    to_client, to_scene = [], []
+    for _ in range(repeats):
+        ctx, page = headless.launch(pw, VIEWPORT)
+        try:
+            n0 = len(t_connect)
+            t0 = time.perf_counter()
+            page.goto(app.url, wait_until="commit", timeout=TIMEOUT_S * 1e3)
+            page.wait_for_function(JS_SHAFT_BUILT, arg=shaft, polling=10, timeout=TIMEOUT_S * 1e3)
+            to_scene.append(time.perf_counter() - t0)
+            _wait(lambda n0=n0: len(t_connect) > n0, "the server to register the client")
+            to_client.append(t_connect[n0] - t0)
+        finally:
+            ctx.close()
+        _wait(lambda: not app.server.get_clients(), "the client to leave")
+    return [
+        ["page load -> client on server", f"{_median(to_client):.2f}", "s", "cold profile"],
+        ["page load -> shaft in browser", f"{_median(to_scene):.2f}", "s", "skinned meshes built"],
+    ]
+
+
+def _animation(app: ExplorerApp, page, seconds: float, repeats: int) -> list[list[str]]:
+    server_fps, push_ms, received_fps, drawn_fps, render_fps = [], [], [], [], []
+    for _ in range(repeats):
+        rx0 = page.evaluate(JS_RECEIVED)
+        f0, t0 = app.frames, time.perf_counter()
+        n_raf, n_changed = page.evaluate(JS_RENDER_WINDOW, int(seconds * 1000))
+        dt = time.perf_counter() - t0
+        rx1 = page.evaluate(JS_RECEIVED)
+        server_fps.append((app.frames - f0) / dt)
+        push_ms.append(1e3 * statistics.median(app.frame_push_s))
+        received_fps.append(max(n - rx0.get(k, 0) for k, n in rx1.items()) / dt)
+        drawn_fps.append(n_changed / seconds)
+        render_fps.append(n_raf / seconds)
+    n_msgs = 2 * sum(p.bones.size for p in app.geom.shaft) + 2
+    return [
+        [
+            "server frames pushed",
+            f"{_median(server_fps):.1f}",
+            "frames/s",
+            f"target {app.frame_rate_hz:g}",
+        ],
+        ["frame build + queue", f"{_median(push_ms):.2f}", "ms", f"{n_msgs} messages/frame"],
+        [
+            "frames received by browser",
+            f"{_median(received_fps):.1f}",
+            "frames/s",
+            "bone poses per bone",
+        ],
+        [
+            "frames drawn by browser",
+            f"{_median(drawn_fps):.1f}",
+            "frames/s",
+            "render frames with a new pose",
+        ],
+        [
+            "browser render frames",
+            f"{_median(render_fps):.1f}",
+            "frames/s",
+            f"software WebGL, {VIEWPORT['width']}x{VIEWPORT['height']}",
+        ],
+    ]
+
+
+def _slider(app: ExplorerApp, page, repeats: int) -> list[list[str]]:
+    app.play.value = False
+    time.sleep(0.5)
+    slider = page.get_by_role("slider").first
+    to_server, to_applied, to_browser, compute_s = [], [], [], []
+    for _ in range(repeats):
+        assert app.wait_idle(TIMEOUT_S)
+        v0, a0 = app.load_slider.value, app.applied
+        rpm = app.speed_rad_s * 60 / (2 * math.pi)
+        shown = f"{v0 - 1:.0f} kN, {rpm:.0f} rpm — y ="  # the status line of the new point
+        slider.focus()
+        t0 = time.perf_counter()
+        slider.press("ArrowLeft")
+        _wait(lambda v0=v0: app.load_slider.value != v0, "the slider value on the server")
+        to_server.append(time.perf_counter() - t0)
+        _wait(lambda a0=a0: app.applied > a0, "the recomputed point")
+        to_applied.append(time.perf_counter() - t0)
+        page.wait_for_function(
+            "(s) => document.body.innerText.includes(s)",
+            arg=shown,
+            polling=10,
+            timeout=TIMEOUT_S * 1e3,
+        )
+        to_browser.append(time.perf_counter() - t0)
+        compute_s.append(app.last_compute_s)
+    return [
+        [
+            "key press -> server value",
+            f"{1e3 * _median(to_server):.0f}",
+            "ms",
+            "websocket round trip",
+        ],
+        [
+            "key press -> point applied",
+            f"{_median(to_applied):.2f}",
+            "s",
+            f"debounce {DEBOUNCE_S} s + compute",
+        ],
+        [
+            "key press -> new modes shown",
+            f"{_median(to_browser):.2f}",
+            "s",
+            "status line in the browser",
+        ],
+        [
+            "coupled point compute",
+            f"{_median(compute_s):.2f}",
+            "s",
+            "equilibrium + K,C + 12 modes",
+        ],
+    ]
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seconds", type=float, default=6.0, help="length of each frame-rate window")
+    ap.add_argument("--seconds", type=float, default=5.0, help="length of each frame-rate window")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     if not headless.available():
@@ -51,84 +231,21 @@ def main() -> int:
     )
     rows = []
     try:
+        assert app.wait_idle(TIMEOUT_S)  # the coupled point at 0 kN
         with sync_playwright() as pw:
+            rows += _page_load(pw, app, args.repeats)
             ctx, page = headless.launch(pw, VIEWPORT)
-            page.goto(app.url)
-            _wait(lambda: len(app.server.get_clients()) >= 1, 60)
-            _wait(lambda: app.wait_idle(0.1), 60)
-            time.sleep(2.0)
-            server_fps, push_ms, client_fps = [], [], []
-            for _ in range(args.repeats):
-                f0, t0 = app.frames, time.perf_counter()
-                n_raf = page.evaluate(
-                    """(ms) => new Promise(res => { let n = 0;
-                    const t0 = performance.now();
-                    const f = () => { n++;
-                      if (performance.now() - t0 < ms) requestAnimationFrame(f); else res(n); };
-                    requestAnimationFrame(f); })""",
-                    int(args.seconds * 1000),
-                )
-                dt = time.perf_counter() - t0
-                server_fps.append((app.frames - f0) / dt)
-                client_fps.append(n_raf / args.seconds)
-                push_ms.append(1e3 * statistics.median(app.frame_push_s))
-            n_msgs = 2 * sum(p.bones.size for p in app.geom.shaft) + 2
-            rows += [
-                [
-                    "server frames pushed",
-                    f"{statistics.median(server_fps):.1f}",
-                    "frames/s",
-                    f"target {app.frame_rate_hz:g}",
-                ],
-                [
-                    "frame build + queue",
-                    f"{statistics.median(push_ms):.2f}",
-                    "ms",
-                    f"{n_msgs} pose messages/frame",
-                ],
-                [
-                    "browser animation frames",
-                    f"{statistics.median(client_fps):.1f}",
-                    "frames/s",
-                    "software WebGL, 960x600",
-                ],
-            ]
-            app.play.value = False
-            time.sleep(0.5)
-            slider = page.get_by_role("slider").first
-            to_server, to_scene, compute_s = [], [], []
-            for _ in range(args.repeats):
-                v0, a0 = app.load_slider.value, app.applied
-                slider.focus()
-                t0 = time.perf_counter()
-                slider.press("ArrowLeft")
-                _wait(lambda v0=v0: app.load_slider.value != v0, 10)
-                to_server.append(time.perf_counter() - t0)
-                _wait(lambda a0=a0: app.applied > a0, 60)
-                to_scene.append(time.perf_counter() - t0)
-                compute_s.append(app.last_compute_s)
-                time.sleep(0.5)
-            rows += [
-                [
-                    "key press -> server value",
-                    f"{1e3 * statistics.median(to_server):.0f}",
-                    "ms",
-                    "websocket round trip",
-                ],
-                [
-                    "key press -> scene updated",
-                    f"{statistics.median(to_scene):.2f}",
-                    "s",
-                    f"debounce {DEBOUNCE_S} s + compute",
-                ],
-                [
-                    "coupled point compute",
-                    f"{statistics.median(compute_s):.2f}",
-                    "s",
-                    "equilibrium + K,C + 12 modes",
-                ],
-            ]
-            ctx.close()
+            ctx.set_default_timeout(TIMEOUT_S * 1e3)
+            try:
+                ctx.add_init_script(JS_COUNT_RECEIVED)
+                page.goto(app.url)
+                shaft = [f"/rotor/{p.name}" for p in app.geom.shaft]
+                page.wait_for_function(JS_SHAFT_BUILT, arg=shaft, polling=50)
+                time.sleep(2.0)  # let the first renders (shader compilation) pass
+                rows += _animation(app, page, args.seconds, args.repeats)
+                rows += _slider(app, page, args.repeats)
+            finally:
+                ctx.close()
     finally:
         app.stop()
     print(format_table(["quantity (median)", "value", "unit", "note"], rows))

@@ -1,8 +1,8 @@
-"""``python -m explorer [--model PATH] [--host H] [--port P]``: same as ``ssv explore``."""
+"""``python -m explorer [--model PATH] [--host H] [--port P] ...``: see :mod:`explorer.cli`."""
 
 import sys
 
-from solver.cli.main import main
+from explorer.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main(["explore", *sys.argv[1:]]))
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""The explorer's command line: ``python -m explorer`` and ``ssv explore`` are this.
+
+:func:`main` owns the options (model, interface, port, export folder, sweep size) and the
+serving; ``ssv explore`` (:mod:`solver.cli.explore`) forwards its arguments here. The
+dependency goes one way, ``solver.cli`` → ``explorer``: nothing in ``explorer`` imports
+``solver.cli``. viser and trimesh load only once a server starts, so ``--help`` is fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from solver.model.tomlread import ModelError
+from solver.paths import default_model_path
+
+PROG = "python -m explorer"
+DEFAULT_HOST = "127.0.0.1"  # viser's own default is 0.0.0.0 (all interfaces): never that
+DEFAULT_PORT = 8080
+DEFAULT_EXPORT_DIR = Path("explorer-export")
+
+
+def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    from explorer.compute import SWEEP_POINTS  # the solver adapter: numpy/scipy, no viser
+
+    p = argparse.ArgumentParser(
+        prog=prog,
+        description="Serve the explorer (viser) on the model and print its URL; Ctrl-C stops it.",
+    )
+    p.add_argument(
+        "--model",
+        type=Path,
+        default=None,
+        help=f"model directory or rotor TOML file (default: {default_model_path()})",
+    )
+    p.add_argument(
+        "--host", default=DEFAULT_HOST, help=f"interface to bind (default {DEFAULT_HOST})"
+    )
+    p.add_argument(
+        "--port",
+        type=int,
+        default=DEFAULT_PORT,
+        help=f"port (default {DEFAULT_PORT}; 0 picks a free one)",
+    )
+    p.add_argument(
+        "--export-dir",
+        type=Path,
+        default=DEFAULT_EXPORT_DIR,
+        help=f"folder for screenshots and exported data (default ./{DEFAULT_EXPORT_DIR})",
+    )
+    p.add_argument(
+        "--sweep-points",
+        type=int,
+        default=SWEEP_POINTS,
+        help=f"loads in the background sweep (default {SWEEP_POINTS})",
+    )
+    return p
+
+
+def serve(args: argparse.Namespace, prog: str = PROG) -> int:
+    """Start the app on the parsed options, print its URL, block until Ctrl-C; exit status."""
+    from explorer.app import ExplorerApp  # lazy: viser, trimesh
+
+    app = ExplorerApp(
+        args.model if args.model is not None else default_model_path(),
+        host=args.host,
+        port=args.port,
+        export_dir=args.export_dir,
+        sweep_points=args.sweep_points,
+    )
+    print(f"{prog}: {app.am.rotor.name}", flush=True)
+    print(f"{prog}: serving at {app.url}  (Ctrl-C to stop)", flush=True)
+    app.serve_forever()
+    print(f"{prog}: stopped", file=sys.stderr, flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None, *, prog: str = PROG) -> int:
+    """Parse ``argv`` (default ``sys.argv[1:]``) and serve; exit status (2: bad model file)."""
+    args = build_parser(prog).parse_args(argv)
+    try:
+        return serve(args, prog)
+    except ModelError as exc:  # raised before any server starts
+        print(f"{prog}: model error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # Ctrl-C while loading; once serving, serve_forever stops
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
