@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import tomllib
 
 import numpy as np
 import pytest
@@ -15,13 +17,27 @@ from solver.coupled import (
     hinged_context,
     load_machine,
     load_sweep,
-    thrust_matrices,
 )
 from solver.fe.assembly import linear_system
 from solver.linear.modal import modal_analysis
 from solver.paths import default_model_path
 from solver.thrust import Linearization, static_equilibrium
 from solver.thrust.equilibrium import axial_frequency
+
+
+def rotor_mass_from_file(model_dir) -> float:
+    """Σ ρ π/4 (od² − id²) L over the shaft elements (mass diameters) + Σ disc masses,
+    read straight from ``rotor.toml`` (docs/model_format.md), without the loader."""
+    d = tomllib.loads((model_dir / "rotor.toml").read_text())
+    rho = {mat["name"]: mat["rho_kg_m3"] for mat in d["materials"]}
+    first = d["materials"][0]["name"]
+    shaft = sum(
+        rho[e.get("material", first)]
+        * math.pi / 4 * (e["od_m"] ** 2 - e.get("id_m", 0.0) ** 2)
+        * e["length_m"]
+        for e in d["shaft"]["elements"]
+    )  # fmt: skip
+    return shaft + sum(disk.get("mass_kg", 0.0) for disk in d.get("disks", []))
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +64,7 @@ def test_equilibrium_satisfies_the_coupled_equations(machine, ctx, p200):
     f[a] += eq.mx_nm
     f[b] += eq.mz_nm
     r = st.K[:n_lat, :n_lat] @ eq.q[:n_lat] - f[:n_lat]
-    np.testing.assert_allclose(r[ctx.free], 0.0, atol=1e-6 * np.abs(f).max())
+    np.testing.assert_allclose(r[ctx.statics.free], 0.0, atol=1e-6 * np.abs(f).max())
     assert eq.fy_n == pytest.approx(200e3, rel=1e-8)  # F_s + F_y = 0
     assert eq.theta_rad == pytest.approx(eq.q[a], abs=1e-10)
     assert eq.psi_rad == pytest.approx(eq.q[b], abs=1e-10)
@@ -80,9 +96,65 @@ def test_coupled_K_nonsymmetric_exactly_at_the_bearing(machine, p200):
     rows, cols = np.nonzero(asym)
     assert rows.size > 0
     assert set(rows) <= idx and set(cols) <= idx
-    Kt, Ct = thrust_matrices(machine, p200.linearization.K, p200.linearization.C)
-    np.testing.assert_allclose(K - sys0.K, Kt, atol=1e-9 * np.abs(K).max())
-    np.testing.assert_allclose(C - sys0.C, Ct, atol=1e-9 * np.abs(C).max())
+    # the film adds stiffness and damping only where it acts: the collar tilts and axial DOF
+    outside = np.ones(K.shape, bool)
+    outside[np.ix_(list(idx), list(idx))] = False
+    assert not (K - sys0.K)[outside].any() and not (C - sys0.C)[outside].any()
+
+
+def synthetic_film(K3, C3=None) -> Linearization:
+    """A film linearization with given 3 x 3 K, C over (θ, ψ, y), rows (M_x, M_z, F_y)."""
+    C3 = np.zeros((3, 3)) if C3 is None else np.asarray(C3, float)
+    return Linearization(np.zeros(3), np.zeros(3), np.asarray(K3, float), C3, False, 0, 0)
+
+
+def test_synthetic_axial_film_is_a_rigid_rotor_on_a_spring(machine):
+    """K_yy = k, C_yy = c only: the axial DOF is ``m ÿ + c ẏ + k y = 0`` with m the rotor's
+    mass, decoupled from bending: static y = F/k; λ = ω_n(−ζ ± i√(1 − ζ²))."""
+    m = rotor_mass_from_file(default_model_path())
+    wn, zeta = 2 * np.pi * 30.0, 0.1  # chosen: 30 Hz, 10 % damping
+    k, c = m * wn**2, 2 * zeta * m * wn
+    sys = coupled_system(machine, synthetic_film(np.diag([0, 0, k]), np.diag([0, 0, c])))
+    f = np.zeros(sys.n_dof)
+    f[machine.axial_dof] = 1.0  # 1 N axial
+    x = np.linalg.solve(sys.K, f)
+    assert x[machine.axial_dof] == pytest.approx(1 / k, rel=1e-12)
+    assert np.abs(np.delete(x, machine.axial_dof)).max() < 1e-12 / k
+    modes = modal_analysis(sys, n_modes=16)
+    exact = wn * (-zeta + 1j * np.sqrt(1 - zeta**2))
+    j = int(np.argmin(np.abs(modes.eigenvalues - exact)))
+    assert modes.eigenvalues[j] == pytest.approx(exact, rel=1e-9)
+    assert modes.direction[j] == "axial" and modes.axial_participation[j] > 1 - 1e-9
+
+
+@pytest.mark.parametrize("row, col", [(0, 2), (2, 0), (1, 2), (2, 1)])
+def test_film_cross_coupling_acts_as_a_load_on_the_other_motion(machine, row, col):
+    """One cross term of the film (F = F0 − K Δq): K[i, y] = b makes an axial displacement y
+    load the shaft with the collar moment −b y; K[y, j] = a makes a collar tilt q_j load the
+    rotor axially with −a q_j. With K_yy = k, superposition on the thrust-free rotor gives
+    the coupled static response to a unit load on the driving DOF exactly."""
+    k, b = 2.0e9, 3.0e7
+    K3 = np.diag([0.0, 0.0, k])
+    K3[row, col] = b
+    sys = coupled_system(machine, synthetic_film(K3))
+    dofs = machine.thrust_dofs
+    ax = n_lat = machine.axial_dof  # the axial DOF follows the 4 n lateral DOFs
+    K_lat = linear_system(machine.rotor).K[:n_lat, :n_lat]  # thrust-free shaft + bearings
+    f = np.zeros(sys.n_dof)
+    f[dofs[col]] = 1.0
+    x = np.linalg.solve(sys.K, f)
+    expect = np.zeros(sys.n_dof)
+    if col == 2:  # unit axial force: y = 1/k, the moment −b y bends the shaft
+        expect[ax] = 1 / k
+        m = np.zeros(n_lat)
+        m[dofs[row]] = -b / k
+        expect[:n_lat] = np.linalg.solve(K_lat, m)
+    else:  # unit collar moment: the shaft tilts as without film, the film pushes axially
+        m = np.zeros(n_lat)
+        m[dofs[col]] = 1.0
+        expect[:n_lat] = np.linalg.solve(K_lat, m)
+        expect[ax] = -b * expect[dofs[col]] / k
+    np.testing.assert_allclose(x, expect, rtol=1e-9, atol=1e-12 * np.abs(expect).max())
 
 
 def test_removing_the_bearing_recovers_thrust_free_modes(machine, p200):
@@ -98,7 +170,8 @@ def test_removing_the_bearing_recovers_thrust_free_modes(machine, p200):
 def test_axial_mode_matches_rigid_rotor_on_the_film(machine, p200):
     for p in (p200, analyze_load(machine, 0.0)):
         K, C = p.linearization.K, p.linearization.C
-        m = machine.rotor.n_dof and p.system.M[-1, -1]
+        m = p.system.M[machine.axial_dof, machine.axial_dof]
+        assert m == pytest.approx(rotor_mass_from_file(default_model_path()), rel=1e-12)
         fd, zeta, fn = axial_frequency(K[2, 2], C[2, 2], m)
         assert p.modes.direction[p.axial_mode] == "axial"
         assert p.modes.axial_participation[p.axial_mode] > 0.95
@@ -120,6 +193,7 @@ def test_continuation_is_path_independent(machine, ctx):
         assert e.theta_rad == pytest.approx(direct.theta_rad, abs=1e-11)
 
 
+@pytest.mark.slow  # a 5-load coupled sweep
 def test_load_sweep_tracks_modes_and_axial_frequency(machine):
     loads = np.array([-200e3, -100e3, -20e3, 0.0, 50e3])
     sw = load_sweep(machine, loads)
@@ -127,10 +201,13 @@ def test_load_sweep_tracks_modes_and_axial_frequency(machine):
     assert np.all(np.diff(sw.y_m) > 0)  # S-curve is monotonic
     # axial frequency: stiff at high load, softest near zero load (SPEC §3/§4)
     assert sw.axial_frequency_hz[0] > 2.5 * sw.axial_frequency_hz[2]
-    assert sw.frequency_hz.shape == (5, 12)
+    # tracks open where a mode enters the lowest 12 and close where it leaves (issue 9)
+    assert sw.frequency_hz.shape[0] == 5 and sw.frequency_hz.shape[1] >= 12
+    assert np.all(np.isfinite(sw.frequency_hz).sum(axis=1) >= 12)
     # weak coupling: a track that stays lateral keeps its frequency within a few % over the
     # whole load range; a tracking error (swapped modes) would jump between branches
-    lateral = sw.axial_participation.max(axis=0) < 0.05
+    full = np.all(np.isfinite(sw.frequency_hz), axis=0)
+    lateral = full & (np.nanmax(sw.axial_participation, axis=0) < 0.05)
     assert lateral.sum() >= 8
     f = sw.frequency_hz[:, lateral]
     assert np.max(np.abs(f / np.median(f, axis=0) - 1)) < 0.03
@@ -149,6 +226,7 @@ def run_json(capsys, *argv):
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow  # four coupled CLI runs, two of them load sweeps
 def test_cli_contracts(capsys, tmp_path):
     d = run_json(capsys, "equilibrium", "--load-kn", "-100")
     assert {"load_n", "y_m", "theta_rad", "psi_rad", "mx_nm", "mz_nm", "reactions"} <= set(d)

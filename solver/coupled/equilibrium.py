@@ -22,10 +22,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from solver.coupled.machine import Machine
-from solver.fe.assembly import Structure, assemble_structure, gravity_vector
+from solver.fe.assembly import Structure, gravity_vector
+from solver.fe.static import HingedStatics, hinged_statics
 from solver.status import Outcome, SolverError, Status
 from solver.thrust import BearingResult, evaluate, static_equilibrium
 
@@ -46,13 +46,15 @@ class EquilibriumError(SolverError):
 class HingedContext:
     """Speed-independent data of the hinged static problem (built once per machine)."""
 
-    structure: Structure
-    free: np.ndarray  # free lateral DOF indices
-    cho: tuple  # Cholesky factor of K_ff
+    statics: HingedStatics
     W: np.ndarray  # gravity load (n_dof,)
     q0: np.ndarray  # thrust-free static line (n_dof,)
     unit: np.ndarray  # (n_dof, 2): static line per unit M_x, M_z at the collar
     collar_dofs: tuple[int, int]
+
+    @property
+    def structure(self) -> Structure:
+        return self.statics.structure
 
     @property
     def flexibility(self) -> np.ndarray:
@@ -63,24 +65,19 @@ class HingedContext:
 
 def hinged_context(machine: Machine, structure: Structure | None = None) -> HingedContext:
     rotor = machine.rotor
-    st = structure if structure is not None else assemble_structure(rotor)
-    n_lat = 4 * st.n_nodes
-    fixed = sorted(4 * b.node + j for b in rotor.bearings for j in (0, 1))
-    free = np.setdiff1d(np.arange(n_lat), fixed)
-    cho = sla.cho_factor(st.K[np.ix_(free, free)], check_finite=False)
+    hs = hinged_statics(rotor, structure)
+    st = hs.structure
     W = gravity_vector(rotor, st)
     c = machine.collar_node
     dofs = (4 * c + 2, 4 * c + 3)
-    rhs = np.zeros((free.size, 3))
-    rhs[:, 0] = W[free]
+    rhs = np.zeros((st.n_dof, 3))
+    rhs[:, 0] = W
+    rhs[-1, 0] = 0.0
     for j, d in enumerate(dofs):
-        rhs[np.searchsorted(free, d), j + 1] = 1.0
-    sol = sla.cho_solve(cho, rhs, check_finite=False)
-    q0 = np.zeros(st.n_dof)
-    q0[free] = sol[:, 0]
-    unit = np.zeros((st.n_dof, 2))
-    unit[free] = sol[:, 1:]
-    return HingedContext(st, free, cho, W, q0, unit, dofs)
+        rhs[d, j + 1] = 1.0
+    sol = hs.solve(rhs)
+    sol[-1] = 0.0  # the axial DOF is not part of the lateral hinged problem
+    return HingedContext(hs, W, sol[:, 0].copy(), sol[:, 1:].copy(), dofs)
 
 
 @dataclass(frozen=True)
@@ -245,14 +242,11 @@ def coupled_equilibrium(
     f = _forces(r)
     q = ctx.q0 + ctx.unit @ f[:2]
     q[-1] = x[2]
-    st = ctx.structure
-    n_lat = 4 * st.n_nodes
     ext = ctx.W.copy()
     ext[a] += f[0]
     ext[b] += f[1]
-    Rall = st.K[:n_lat, :n_lat] @ q[:n_lat] - ext[:n_lat]
+    reactions = ctx.statics.reactions(q, ext)
     rotor = machine.rotor
-    reactions = np.array([[Rall[4 * bb.node], Rall[4 * bb.node + 1]] for bb in rotor.bearings])
     return CoupledEquilibrium(
         load_n=float(load_n),
         y_m=float(x[2]),

@@ -25,7 +25,7 @@ from solver.coupled.equilibrium import (
 from solver.coupled.machine import Machine
 from solver.coupled.system import bearing_linearization, coupled_system
 from solver.fe.assembly import LinearSystem
-from solver.linear.harmonic import unbalance_force
+from solver.linear.harmonic import dynamic_stiffness, steady_response, unbalance_force
 from solver.linear.mac import take_tracked, track
 from solver.linear.modal import ModalResult, classify_direction, modal_analysis
 from solver.thrust import Linearization
@@ -216,6 +216,7 @@ def load_sweep(
 def _unbalance_collar(machine: Machine, sys: LinearSystem) -> np.ndarray:
     """|θ|, |ψ| at the collar and |y| of the synchronous response to the model's unbalance."""
     w = sys.speed_rad_s
-    Z = sys.K - w * w * sys.M + 1j * w * sys.C
-    X = np.linalg.solve(Z, unbalance_force(sys.n_dof, machine.rotor.unbalances, w))
+    X = steady_response(
+        dynamic_stiffness(sys, w), unbalance_force(sys.n_dof, machine.rotor.unbalances, w)
+    )
     return np.abs(X[list(machine.thrust_dofs)])

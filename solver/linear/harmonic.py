@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.fe.assembly import LinearSystem, assemble_structure
+from solver.fe.assembly import LinearSystem, assemble_structure, linear_system
 from solver.model.rotor import RotorModel, Unbalance
 
 BATCH = 32  # frequencies per batched LAPACK solve (memory ~ BATCH n² complex)
@@ -84,8 +84,28 @@ def orbit_of(U: complex, W: complex) -> Orbit:
     )
 
 
-def _solve_batched(Z: np.ndarray, F: np.ndarray) -> np.ndarray:
-    return np.linalg.solve(Z, F[..., None])[..., 0]
+def dynamic_stiffness(sys: LinearSystem, omega_rad_s) -> np.ndarray:
+    """``Z(ω) = K − ω² M + iω C`` of a linear system: (n, n), or (n_ω, n, n) for an array of ω.
+
+    The one place the dynamic stiffness is assembled (harmonic responses, FRF, coupled
+    unbalance response)."""
+    w = np.asarray(omega_rad_s, float)
+    if w.ndim == 0:
+        return sys.K - w * w * sys.M + 1j * w * sys.C
+    return sys.K[None] - (w**2)[:, None, None] * sys.M[None] + 1j * w[:, None, None] * sys.C[None]
+
+
+def steady_response(Z: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Complex amplitudes ``X = Z⁻¹ F`` for one (n, n) or a batch (b, n, n) of dynamic
+    stiffnesses; a decoupled axial DOF (thrust-free rotor at ω = 0) responds with zero."""
+    Z = np.array(Z, dtype=complex, copy=True)
+    F = np.array(F, dtype=complex, copy=True)
+    single = Z.ndim == 2
+    if single:
+        Z, F = Z[None], F[None]
+    _free_axial(Z, F, Z.shape[-1] - 1)
+    X = np.linalg.solve(Z, F[..., None])[..., 0]
+    return X[0] if single else X
 
 
 def unbalance_response(
@@ -104,23 +124,17 @@ def unbalance_response(
     ub = model.unbalances if unbalances is None else unbalances
     n = st.n_dof
     X = np.empty((speeds.size, n), dtype=complex)
-    bidx = [(slice(4 * b.node, 4 * b.node + 2), b) for b in model.bearings]
     for start in range(0, speeds.size, BATCH):
         chunk = speeds[start : start + BATCH]
         Z = np.empty((chunk.size, n, n), dtype=complex)
         F = np.empty((chunk.size, n), dtype=complex)
         for i, w in enumerate(chunk):
-            Zi = st.K - w * w * st.M + 1j * w * (st.D + w * st.G)
-            for s, b in bidx:
-                k, c = b.coefficients(w)
-                Zi[s, s] += k + 1j * w * c
+            sys_w = linear_system(model, w, st)
             if extra is not None:
-                Ka, Ca = extra(w)
-                Zi += Ka + 1j * w * Ca
-            Z[i] = Zi
+                sys_w = sys_w.add(*extra(w))
+            Z[i] = dynamic_stiffness(sys_w, w)
             F[i] = unbalance_force(n, ub, w)
-        _free_axial(Z, F, n - 1)
-        X[start : start + chunk.size] = _solve_batched(Z, F)
+        X[start : start + chunk.size] = steady_response(Z, F)
         if progress is not None:
             progress(min(start + BATCH, speeds.size), speeds.size)
     return UnbalanceResult(speeds, X, st.n_nodes)
@@ -163,9 +177,6 @@ def frf(
     e[input_dof] = 1.0
     for start in range(0, f.size, BATCH):
         w = 2 * np.pi * f[start : start + BATCH]
-        Z = sys.K[None] - (w**2)[:, None, None] * sys.M[None] + 1j * w[:, None, None] * sys.C[None]
-        F = np.broadcast_to(e, (w.size, n)).copy()
-        _free_axial(Z, F, n - 1)
-        X = _solve_batched(Z, F)
+        X = steady_response(dynamic_stiffness(sys, w), np.broadcast_to(e, (w.size, n)))
         H[start : start + w.size] = X[:, list(outs)]
     return FRFResult(f, H, int(input_dof), outs, sys.speed_rad_s)
