@@ -103,7 +103,7 @@ def test_coupled_K_nonsymmetric_exactly_at_the_bearing(machine, p200):
 
 
 def synthetic_film(K3, C3=None) -> Linearization:
-    """A film linearization with given 3 x 3 K, C over (θ, ψ, y), rows (M_x, M_z, F_y)."""
+    """A film linearization with given 3 x 3 K, C over (y, θ, ψ), rows (F_y, M_x, M_z)."""
     C3 = np.zeros((3, 3)) if C3 is None else np.asarray(C3, float)
     return Linearization(np.zeros(3), np.zeros(3), np.asarray(K3, float), C3, False, 0, 0)
 
@@ -114,7 +114,7 @@ def test_synthetic_axial_film_is_a_rigid_rotor_on_a_spring(machine):
     m = rotor_mass_from_file(default_model_path())
     wn, zeta = 2 * np.pi * 30.0, 0.1  # chosen: 30 Hz, 10 % damping
     k, c = m * wn**2, 2 * zeta * m * wn
-    sys = coupled_system(machine, synthetic_film(np.diag([0, 0, k]), np.diag([0, 0, c])))
+    sys = coupled_system(machine, synthetic_film(np.diag([k, 0, 0]), np.diag([c, 0, 0])))
     f = np.zeros(sys.n_dof)
     f[machine.axial_dof] = 1.0  # 1 N axial
     x = np.linalg.solve(sys.K, f)
@@ -127,14 +127,14 @@ def test_synthetic_axial_film_is_a_rigid_rotor_on_a_spring(machine):
     assert modes.direction[j] == "axial" and modes.axial_participation[j] > 1 - 1e-9
 
 
-@pytest.mark.parametrize("row, col", [(0, 2), (2, 0), (1, 2), (2, 1)])
+@pytest.mark.parametrize("row, col", [(1, 0), (0, 1), (2, 0), (0, 2)])
 def test_film_cross_coupling_acts_as_a_load_on_the_other_motion(machine, row, col):
     """One cross term of the film (F = F0 − K Δq): K[i, y] = b makes an axial displacement y
     load the shaft with the collar moment −b y; K[y, j] = a makes a collar tilt q_j load the
     rotor axially with −a q_j. With K_yy = k, superposition on the thrust-free rotor gives
     the coupled static response to a unit load on the driving DOF exactly."""
     k, b = 2.0e9, 3.0e7
-    K3 = np.diag([0.0, 0.0, k])
+    K3 = np.diag([k, 0.0, 0.0])
     K3[row, col] = b
     sys = coupled_system(machine, synthetic_film(K3))
     dofs = machine.thrust_dofs
@@ -144,7 +144,7 @@ def test_film_cross_coupling_acts_as_a_load_on_the_other_motion(machine, row, co
     f[dofs[col]] = 1.0
     x = np.linalg.solve(sys.K, f)
     expect = np.zeros(sys.n_dof)
-    if col == 2:  # unit axial force: y = 1/k, the moment −b y bends the shaft
+    if col == 0:  # unit axial force: y = 1/k, the moment −b y bends the shaft
         expect[ax] = 1 / k
         m = np.zeros(n_lat)
         m[dofs[row]] = -b / k
@@ -172,7 +172,7 @@ def test_axial_mode_matches_rigid_rotor_on_the_film(machine, p200):
         K, C = p.linearization.K, p.linearization.C
         m = p.system.M[machine.axial_dof, machine.axial_dof]
         assert m == pytest.approx(rotor_mass_from_file(default_model_path()), rel=1e-12)
-        fd, zeta, fn = axial_frequency(K[2, 2], C[2, 2], m)
+        fd, zeta, fn = axial_frequency(K[0, 0], C[0, 0], m)
         assert p.modes.direction[p.axial_mode] == "axial"
         assert p.modes.axial_participation[p.axial_mode] > 0.95
         assert p.axial_frequency_hz == pytest.approx(fd, rel=0.03)  # weak coupling

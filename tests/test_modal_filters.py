@@ -197,7 +197,8 @@ print(json.dumps([before, after, inside, again, pinning_available()]))
 def test_absurd_model_value_stops_at_the_loader(tmp_path):
     """A well-formed but absurd diameter is a model error naming file, entry and range."""
     text = (ROOT / "assets" / "examples" / "two_disk" / "rotor.toml").read_text()
-    bad = text.replace('od_m = 0.05, label = "shaft" },  # nodes 2-3', 'od_m = 1e-300, label = "shaft" },  # nodes 2-3', 1)  # fmt: skip
+    old = 'od_m = 0.05, label = "shaft" },  # nodes 2-3'
+    bad = text.replace(old, old.replace("0.05", "1e-300"), 1)
     assert bad != text
     (tmp_path / "rotor.toml").write_text(bad)
     out = subprocess.run(

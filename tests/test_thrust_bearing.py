@@ -45,7 +45,7 @@ def test_exact_similarity_pad_load_scales_as_inverse_square_film(spec):
             g, (np.array([60e-6 * lam]), np.array([2e-4 * lam]), z, z, z, z), OMEGA, mu
         )
         assert s.converged[0]
-        assert s.load[0] * lam**2 == pytest.approx(base.load[0], rel=1e-7)
+        assert s.load_n[0] * lam**2 == pytest.approx(base.load_n[0], rel=1e-7)
         assert s.beta[0] == pytest.approx(lam * base.beta[0], rel=1e-7)
 
 
@@ -55,7 +55,7 @@ def test_tilt_relaxed_axial_stiffness_is_2W_over_h(spec):
         r = evaluate(spec, [y, 0, 0], OMEGA)
         k_expected = float(np.sum(2 * r.load_n / r.pivot_film_m))
         lin = linearize(spec, y, OMEGA)
-        assert lin.K[2, 2] == pytest.approx(k_expected, rel=2e-4)
+        assert lin.k_yy == pytest.approx(k_expected, rel=2e-4)
 
 
 def test_forces_linear_in_viscosity_and_speed(spec):
@@ -107,21 +107,21 @@ def test_restoring_signs_and_coefficient_structure(spec):
     assert r1.fy_n < r0.fy_n
     lin = linearize(spec, 10e-6, OMEGA)
     assert np.all(np.diag(lin.K) > 0) and np.all(np.diag(lin.C) > 0)
-    assert lin.K[0, 0] == pytest.approx(lin.K[1, 1], rel=1e-4)
-    assert lin.C[0, 0] == pytest.approx(lin.C[1, 1], rel=1e-4)
+    assert lin.K[1, 1] == pytest.approx(lin.K[2, 2], rel=1e-4)  # rows/cols (y, θ, ψ)
+    assert lin.C[1, 1] == pytest.approx(lin.C[2, 2], rel=1e-4)
     # gyroscopic-like skew damping between the tilts from the runner motion
-    assert lin.C[0, 1] == pytest.approx(-lin.C[1, 0], rel=1e-3)
+    assert lin.C[1, 2] == pytest.approx(-lin.C[2, 1], rel=1e-3)
     assert not lin.failed
 
 
 @pytest.mark.parametrize(
     "state,status,finite",
     [
-        ([-172e-6, 0, 0], "film", True),  # direct pivot film 3 um
-        ([172e-6, 0, 0], "film", True),  # reverse pivot film 3 um
-        ([-100e-6, 3.6e-4, 0], "film", False),  # collar edge 3 um: a pad finds no tilt
-        ([-180e-6, 0, 0], "outside", False),  # beyond the clearance
-        ([0, 1e-3, 0], "film", False),  # collar edge beyond the pads
+        ([-172e-6, 0, 0], "film_failure", True),  # direct pivot film 3 um
+        ([172e-6, 0, 0], "film_failure", True),  # reverse pivot film 3 um
+        ([-100e-6, 3.6e-4, 0], "film_failure", False),  # collar edge 3 um: a pad finds no tilt
+        ([-180e-6, 0, 0], "outside_domain", False),  # beyond the clearance
+        ([0, 1e-3, 0], "film_failure", False),  # collar edge beyond the pads
     ],
 )
 def test_failed_near_the_clearance_ends(spec, state, status, finite):
@@ -130,7 +130,7 @@ def test_failed_near_the_clearance_ends(spec, state, status, finite):
     r = evaluate(spec, state, OMEGA)
     assert r.failed and r.status == status and r.message
     assert np.isfinite(r.fy_n) == finite
-    if status == "film":
+    if status == "film_failure":
         assert r.min_film_m <= spec.failure_film_m
 
 

@@ -35,7 +35,7 @@ def test_thrust_json_contract(capsys):
 
 def test_thrust_failed_state_and_plots(capsys, tmp_path):
     rc, d = run_json(capsys, ["thrust", "--y-um", "-172", "--json", "--plot", str(tmp_path)])
-    assert d["failed"] is True and d["status"] == "film"
+    assert d["failed"] is True and d["status"] == "film_failure"
     assert len(list(tmp_path.glob("*.png"))) == 4
 
 

@@ -159,14 +159,14 @@ def test_squeeze_film_damping_of_a_parallel_sector(grid_n, tol):
     z = np.zeros(1)
     planes = (np.array([h]), z, z, np.array([hdot]), z, z)
     sol = pad.solve_pads(grid, planes, 0.0, mu_const, beta=z, equilibrate=False)
-    c_num = sol.load[0] / -hdot
+    c_num = sol.load_n[0] / -hdot
     c_ref = sector_squeeze_series(r_i, r_o, arc, h, hdot) / -hdot
     assert c_ref > 0
     assert c_num == pytest.approx(c_ref, rel=tol)
     # pressure linear in the squeeze rate: damping independent of hdot (no cavitation)
     planes2 = (np.array([h]), z, z, np.array([3 * hdot]), z, z)
     sol2 = pad.solve_pads(grid, planes2, 0.0, mu_const, beta=z, equilibrate=False)
-    assert sol2.load[0] == pytest.approx(3 * sol.load[0], rel=1e-12)
+    assert sol2.load_n[0] == pytest.approx(3 * sol.load_n[0], rel=1e-12)
 
 
 # ---------------------------------------------------------------- convergence order
@@ -180,10 +180,10 @@ def test_grid_convergence_is_second_order():
     for n in [(20, 30), (40, 60), (80, 120)]:
         g = rey.pad_grid(0.085, 0.2, math.radians(28), 0.6, *n)
         s = pad.solve_pads(g, planes, 377.0, mu_const, beta=np.array([8e-4]), equilibrate=False)
-        loads_fixed.append(s.load[0])
+        loads_fixed.append(s.load_n[0])
         s = pad.solve_pads(g, planes, 377.0, mu_const)
         assert s.converged[0]
-        loads_eq.append(s.load[0])
+        loads_eq.append(s.load_n[0])
     for loads, tol in ((loads_fixed, 0.1), (loads_eq, 0.25)):
         d = np.diff(loads)
         order = math.log2(d[0] / d[1])
@@ -247,4 +247,4 @@ def test_aligned_planar_pad_has_no_cavitation():
     z = np.zeros(1)
     s = pad.solve_pads(g, (np.array([80e-6]), z, z, z, z, z), 377.0, mu_const, fields=True)
     assert s.converged[0] and not s.cavitated.any()
-    assert s.pressure.min() >= 0 and abs(s.s_eta[0]) < 1e-8 * s.load[0] * 0.2
+    assert s.pressure.min() >= 0 and abs(s.s_eta[0]) < 1e-8 * s.load_n[0] * 0.2

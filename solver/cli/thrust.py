@@ -225,8 +225,8 @@ def cmd_curve(args) -> int:
                 "theta_rad": cur.theta_rad,
                 "psi_rad": cur.psi_rad,
                 "speed_rad_s": omega,
-                "coordinates": ["theta", "psi", "y"],
-                "convention": "F = F0 - K dq - C qdot, rows (M_x, M_z, F_y)",
+                "coordinates": ["y", "theta", "psi"],
+                "convention": "F = F0 - K dq - C qdot, rows (F_y, M_x, M_z)",
                 "points": [
                     {
                         "load_n": p.load_n,
@@ -248,8 +248,8 @@ def cmd_curve(args) -> int:
         )
         return 0
     rows = [
-        [p.load_n / 1e3, p.y_m * 1e6, p.min_film_m * 1e6, p.K[2, 2], p.C[2, 2], p.K[0, 0],
-         p.C[0, 0], p.axial_frequency_hz, p.status]
+        [p.load_n / 1e3, p.y_m * 1e6, p.min_film_m * 1e6, p.K[0, 0], p.C[0, 0], p.K[1, 1],
+         p.C[1, 1], p.axial_frequency_hz, p.status]
         for p in cur.points
     ]  # fmt: skip
     print(f"thrust-bearing equilibria, tilt {args.tilt_rad:.2e} rad, {omega / RPM:.0f} rpm")

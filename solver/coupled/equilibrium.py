@@ -12,9 +12,10 @@ flexibility ``F_cc`` (2 x 2, rad per N m) and the thrust-free rotations ``(θ0, 
 
     (θ, ψ) − (θ0, ψ0) − F_cc [M_x, M_z] = 0,   F_s + F_y = 0,
 
-three equations in (θ, ψ, y), solved by Newton–Raphson from the thrust-free rotations with
-the bearing's tangent stiffness (∂(M_x, M_z, F_y)/∂(θ, ψ, y) = −K), reused while it
-converges (modified Newton) and refreshed by forward differences when it does not.
+three equations in the collar coordinates x = (y, θ, ψ) (:mod:`solver.collar`), solved by
+Newton–Raphson from the thrust-free rotations with the bearing's tangent stiffness
+(∂(F_y, M_x, M_z)/∂(y, θ, ψ) = −K), reused while it converges (modified Newton) and
+refreshed when it does not.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from solver.coupled.machine import Machine
 from solver.fe.assembly import Structure, gravity_vector
 from solver.fe.static import HingedStatics, hinged_statics
 from solver.status import Outcome, SolverError, Status
-from solver.thrust import BearingResult, evaluate, static_equilibrium
+from solver.thrust import BearingResult, evaluate, static_equilibrium, stiffness_fd
 
 TOL_ROT = 1e-11  # rad: Newton step tolerance on the collar rotations
 TOL_Y = 1e-11  # m: Newton step tolerance on y (0.01 nm)
@@ -99,20 +100,25 @@ class CoupledEquilibrium:
     reactions_n: np.ndarray
     bearing_names: tuple[str, ...]
     bearing: BearingResult
-    status: str
+    status: Status
     message: str
     iterations: int
     evaluations: int
     reynolds_solves: int
 
     @property
+    def outcome(self) -> Outcome:
+        counters = {
+            "newton_iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "reynolds_solves": self.reynolds_solves,
+        }
+        return Outcome(self.status, self.message, counters)
+
+    @property
     def collar_state(self) -> np.ndarray:
-        """(θ, ψ, y) of the collar."""
-        return np.array([self.theta_rad, self.psi_rad, self.y_m])
-
-
-def _forces(r: BearingResult) -> np.ndarray:
-    return np.array([r.mx_nm, r.mz_nm, r.fy_n])
+        """Collar coordinates (y, θ, ψ)."""
+        return np.array([self.y_m, self.theta_rad, self.psi_rad])
 
 
 def coupled_equilibrium(
@@ -128,12 +134,12 @@ def coupled_equilibrium(
 ) -> CoupledEquilibrium:
     """Coupled equilibrium at a static axial load ``load_n`` (N; negative toward −y).
 
-    ``start`` (the previous point of a continuation) gives the initial (θ, ψ, y) and pad
-    tilts; ``tangent`` an initial 3 x 3 bearing stiffness K over (θ, ψ, y) (e.g. the last
-    linearization); ``guess`` a predicted (θ, ψ, y) at this load (e.g. the secant of the two
-    previous continuation points), used with ``start``'s pad tilts instead of the robust
-    bracketed predictor. Without a start, Newton begins at the thrust-free collar rotations with
-    y from the bearing-only equilibrium at that tilt. Raises :class:`EquilibriumError` on a
+    ``start`` (the previous point of a continuation) gives the initial coordinates (y, θ, ψ)
+    and pad tilts; ``tangent`` an initial 3 x 3 bearing stiffness K over (y, θ, ψ) (e.g. the
+    last linearization); ``guess`` predicted coordinates at this load (e.g. the secant of the
+    two previous continuation points), used with ``start``'s pad tilts instead of the robust
+    bracketed predictor. Without a start, Newton begins at the thrust-free collar rotations
+    with y from the bearing-only equilibrium at that tilt. Raises :class:`EquilibriumError` on a
     non-physical state instead of returning one.
     """
     spec = machine.thrust
@@ -146,13 +152,13 @@ def coupled_equilibrium(
 
     def bearing_at(x, beta, want_fields=False, raise_on_fail=True):
         nonlocal n_eval, n_sol
-        r = evaluate(spec, [x[2], x[0], x[1]], omega, beta0=beta, fields=want_fields)
+        r = evaluate(spec, x, omega, beta0=beta, fields=want_fields)
         n_eval += 1
         n_sol += r.reynolds_solves
         if r.failed and raise_on_fail:
             raise EquilibriumError(Outcome(Status.FILM_FAILURE,
-                f"thrust film failed at {load_n / 1e3:.1f} kN (θ={x[0]:.3e} rad, ψ={x[1]:.3e} rad, "
-                f"y={x[2] * 1e6:.1f} µm): {r.message}"
+                f"thrust film failed at {load_n / 1e3:.1f} kN (y={x[0] * 1e6:.1f} µm, "
+                f"θ={x[1]:.3e} rad, ψ={x[2]:.3e} rad): {r.message}"
             ))  # fmt: skip
         return r
 
@@ -164,7 +170,7 @@ def coupled_equilibrium(
         )
         n_eval += e.evaluations
         n_sol += e.reynolds_solves
-        if e.status != "ok" or e.result is None:
+        if e.status is not Status.OK or e.result is None:
             raise EquilibriumError(
                 f"no bearing equilibrium at {load_n / 1e3:.1f} kN: {e.message}", Status.NO_ROOT
             )
@@ -176,30 +182,28 @@ def coupled_equilibrium(
         if guess is not None and not bearing_at(guess, beta, raise_on_fail=False).failed:
             x = np.asarray(guess, float).copy()
         elif start.load_n != load_n:  # the film hardens with load: a tangent step overshoots
-            x[2], beta = axial_root(x[0], x[1], x[2], beta)
+            x[0], beta = axial_root(x[1], x[2], x[0], beta)
             tangent = None
     else:
         y0, beta = axial_root(rot0[0], rot0[1], None, None)
-        x = np.array([rot0[0], rot0[1], y0])
+        x = np.array([y0, rot0[0], rot0[1]])
 
     def residual(x, r):
-        f = _forces(r)
-        return np.concatenate([x[:2] - rot0 - Fcc @ f[:2], [load_n + f[2]]])
+        f = r.forces
+        return np.concatenate([[load_n + f[0]], x[1:] - rot0 - Fcc @ f[1:]])
 
     def jacobian(Kb):
-        # d(residual)/dx with d(M_x, M_z, F_y)/dx = −Kb
+        # d(residual)/dx with d(F_y, M_x, M_z)/dx = −Kb
         J = np.empty((3, 3))
-        J[:2, :] = np.eye(3)[:2] + Fcc @ Kb[:2, :]
-        J[2, :] = -Kb[2, :]
+        J[0, :] = -Kb[0, :]
+        J[1:, :] = np.eye(3)[1:] + Fcc @ Kb[1:, :]
         return J
 
     def fd_tangent(x, r0):
-        f0 = _forces(r0)
-        Kb = np.empty((3, 3))
-        for j, h in enumerate((FD_ROT, FD_ROT, FD_Y)):
-            xp = x.copy()
-            xp[j] += h
-            Kb[:, j] = -(_forces(bearing_at(xp, r0.tilt_rad)) - f0) / h
+        nonlocal n_eval, n_sol
+        Kb, ne, ns = stiffness_fd(spec, x, omega, r0, steps=(FD_Y, FD_ROT, FD_ROT))
+        n_eval += ne
+        n_sol += ns
         return Kb
 
     r = bearing_at(x, beta)
@@ -223,11 +227,11 @@ def coupled_equilibrium(
             bearing_at(x + dx, r.tilt_rad)  # raises with the failure message
         x = x + dx
         r = trial
-        done = abs(dx[0]) < TOL_ROT and abs(dx[1]) < TOL_ROT and abs(dx[2]) < TOL_Y
+        done = abs(dx[0]) < TOL_Y and abs(dx[1]) < TOL_ROT and abs(dx[2]) < TOL_ROT
         if done:
             break
         since_refresh += 1
-        norm = np.abs(dx / np.array([TOL_ROT, TOL_ROT, TOL_Y])).max()
+        norm = np.abs(dx / np.array([TOL_Y, TOL_ROT, TOL_ROT])).max()
         if since_refresh >= REFRESH_AFTER or norm > 0.5 * prev_norm:
             J = jacobian(fd_tangent(x, r))
             since_refresh = 0
@@ -239,27 +243,27 @@ def coupled_equilibrium(
         )
     if fields:
         r = bearing_at(x, r.tilt_rad, want_fields=True)
-    f = _forces(r)
-    q = ctx.q0 + ctx.unit @ f[:2]
-    q[-1] = x[2]
+    f = r.forces
+    q = ctx.q0 + ctx.unit @ f[1:]
+    q[-1] = x[0]
     ext = ctx.W.copy()
-    ext[a] += f[0]
-    ext[b] += f[1]
+    ext[a] += f[1]
+    ext[b] += f[2]
     reactions = ctx.statics.reactions(q, ext)
     rotor = machine.rotor
     return CoupledEquilibrium(
         load_n=float(load_n),
-        y_m=float(x[2]),
-        theta_rad=float(x[0]),
-        psi_rad=float(x[1]),
-        mx_nm=float(f[0]),
-        mz_nm=float(f[1]),
-        fy_n=float(f[2]),
+        y_m=float(x[0]),
+        theta_rad=float(x[1]),
+        psi_rad=float(x[2]),
+        mx_nm=float(f[1]),
+        mz_nm=float(f[2]),
+        fy_n=float(f[0]),
         q=q,
         reactions_n=reactions,
         bearing_names=tuple(bb.name for bb in rotor.bearings),
         bearing=r,
-        status="ok",
+        status=Status.OK,
         message=f"converged in {it} iterations",
         iterations=it,
         evaluations=n_eval,

@@ -28,9 +28,10 @@ class Machine:
 
     @property
     def thrust_dofs(self) -> tuple[int, int, int]:
-        """Global DOFs of the bearing's (θ, ψ, y): collar rotations and the axial DOF."""
+        """Global DOFs of the collar coordinates (y, θ, ψ) (:mod:`solver.collar`): the axial
+        DOF and the collar node's rotations."""
         c = self.collar_node
-        return (4 * c + 2, 4 * c + 3, self.axial_dof)
+        return (self.axial_dof, 4 * c + 2, 4 * c + 3)
 
 
 def load_machine(path: str | Path, collar_node: int | None = None) -> Machine:

@@ -205,16 +205,16 @@ def load_sweep(
         mac=macs,
         axial_frequency_hz=arr(lambda p: p.axial_frequency_hz),
         axial_h=arr(lambda p: p.axial_h),
-        unbalance_axial_m=np.array([u[2] for u in ub]),
-        unbalance_theta_rad=np.array([u[0] for u in ub]),
-        unbalance_psi_rad=np.array([u[1] for u in ub]),
+        unbalance_axial_m=np.array([u[0] for u in ub]),
+        unbalance_theta_rad=np.array([u[1] for u in ub]),
+        unbalance_psi_rad=np.array([u[2] for u in ub]),
         points=points,
         timings_s=timings,
     )
 
 
 def _unbalance_collar(machine: Machine, sys: LinearSystem) -> np.ndarray:
-    """|θ|, |ψ| at the collar and |y| of the synchronous response to the model's unbalance."""
+    """|y|, |θ|, |ψ| of the collar in the synchronous response to the model's unbalance."""
     w = sys.speed_rad_s
     X = steady_response(
         dynamic_stiffness(sys, w), unbalance_force(sys.n_dof, machine.rotor.unbalances, w)

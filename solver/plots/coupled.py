@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 DPI = 120
-COEFF_NAMES = ("θ", "ψ", "y")
+COEFF_NAMES = ("y", "θ", "ψ")  # solver.collar order
 
 
 def _save(fig, outdir: Path, name: str) -> Path:
@@ -126,7 +126,7 @@ def plot_load_sweep(sw, outdir: Path, current_load_n: float | None = None) -> li
             mark(ax)
     axs[2, 1].set_xlabel("static axial load [kN]")
     fig.suptitle(
-        "thrust film stiffness K (blue) and damping C (red, right axis) over (θ, ψ, y), SI",
+        "thrust film stiffness K (blue) and damping C (red, right axis) over (y, θ, ψ), SI",
         fontsize=9,
     )
     fig.tight_layout()

@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-_COORD = ("theta", "psi", "y")
+_COORD = ("y", "theta", "psi")  # solver.collar order
 
 
 def _side_xy(f, k):

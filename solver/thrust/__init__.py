@@ -25,9 +25,11 @@ from solver.thrust.equilibrium import (
     Equilibrium,
     Linearization,
     LoadCurve,
+    force_jacobian,
     linearize,
     load_curve,
     static_equilibrium,
+    stiffness_fd,
 )
 from solver.thrust.spec import ThrustBearingSpec, load_thrust_bearing
 
@@ -41,9 +43,11 @@ __all__ = [
     "calibration_report",
     "evaluate",
     "evaluate_many",
+    "force_jacobian",
     "linearize",
     "load_curve",
     "load_thrust_bearing",
     "pad_moments",
     "static_equilibrium",
+    "stiffness_fd",
 ]

@@ -6,11 +6,11 @@ film differs pad to pad when the collar is tilted) with its tilt in equilibrium,
 resultants are summed into the net axial force ``F_y`` (direct side pushes +y, reverse
 side -y) and the moments ``M_x``, ``M_z`` on the collar.
 
-Outcome: ``status`` is ``"ok"``, ``"film"`` (a film is at or below the failure threshold,
-SPEC: FAILED; forces are still given when every pad converged, else NaN),
-``"not_converged"`` (a pad tilt or cavitation set did not converge: forces are NaN) or
-``"outside"`` (the collar plane reaches a pad's pivot line: no film, forces NaN).
-``failed`` is True for every status but ``"ok"``.
+Outcome (:class:`solver.status.Status`): ``ok``, ``film_failure`` (a film is at or below
+the failure threshold, SPEC: FAILED; forces are still given when every pad converged, else
+NaN), ``not_converged`` (a pad tilt or cavitation set did not converge: forces are NaN) or
+``outside_domain`` (the collar plane reaches a pad's pivot line: no film, forces NaN).
+``failed`` is True for every status but ``ok``; ``outcome`` adds the work counters.
 
 Pads of one side share their grid, so a side (and, in :func:`evaluate_many`, a chunk of
 states) is assembled as one vectorized batch; each pad is then one banded Cholesky.
@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver._blas import single_threaded
+from solver.status import Outcome, Status
 from solver.thrust import film, pad, reynolds
 from solver.thrust.spec import PadSet, ThrustBearingSpec
 
@@ -63,12 +64,12 @@ class BearingResult:
     """Forces of the bearing at one state. Per-pad arrays are ordered direct then reverse."""
 
     state: np.ndarray  # (6,)
-    omega_rad_s: float
+    speed_rad_s: float
     fy_n: float
     mx_nm: float
     mz_nm: float
     failed: bool
-    status: str
+    status: Status
     message: str
     min_film_m: float
     pad_side: tuple[str, ...]
@@ -85,8 +86,16 @@ class BearingResult:
 
     @property
     def forces(self) -> np.ndarray:
-        """``(F_y, M_x, M_z)``."""
+        """``(F_y, M_x, M_z)`` (:mod:`solver.collar` order)."""
         return np.array([self.fy_n, self.mx_nm, self.mz_nm])
+
+    @property
+    def outcome(self) -> Outcome:
+        return Outcome(
+            self.status,
+            self.message,
+            {"reynolds_solves": self.reynolds_solves, "newton_iterations": self.newton_iterations},
+        )
 
     def peak_pressure_pa(self) -> float:
         if self.fields is None:
@@ -107,7 +116,7 @@ def _solve_side(spec, side, states, omega, beta0, fields):
 def _side_loads(side, sol, shape):
     N, n = shape
     return film.collar_loads(
-        side, sol.load.reshape(N, n), sol.s_xi.reshape(N, n), sol.s_eta.reshape(N, n)
+        side, sol.load_n.reshape(N, n), sol.s_xi.reshape(N, n), sol.s_eta.reshape(N, n)
     )
 
 
@@ -115,7 +124,7 @@ def _side_loads(side, sol, shape):
 def evaluate(
     spec: ThrustBearingSpec,
     state,
-    omega_rad_s: float,
+    speed_rad_s: float,
     *,
     fields: bool = False,
     beta0=None,
@@ -126,7 +135,7 @@ def evaluate(
     ----------
     spec : the bearing.
     state : (6,) ``(y, theta, psi, ydot, thetadot, psidot)``, SI; omitted rates are 0.
-    omega_rad_s : runner speed, rad/s.
+    speed_rad_s : runner speed, rad/s.
     fields : keep the node pressure/film fields (for plots).
     beta0 : optional (n_pads_total,) start tilts (direct then reverse), e.g. from a
         previous state; default the aligned similarity tilt.
@@ -140,7 +149,7 @@ def evaluate(
     sols, side_fields = [], []
     tot = np.zeros(3)
     for side, b0 in zip(sides, starts, strict=True):
-        sol, grid, shape = _solve_side(spec, side, q[None, :], omega_rad_s, b0, fields)
+        sol, grid, shape = _solve_side(spec, side, q[None, :], speed_rad_s, b0, fields)
         fy, mx, mz = _side_loads(side, sol, shape)
         tot += [fy[0], mx[0], mz[0]]
         sols.append(sol)
@@ -160,25 +169,25 @@ def evaluate(
             )
     cat = lambda name: np.concatenate([getattr(s_, name) for s_ in sols])  # noqa: E731
     conv = cat("converged")
-    pad_min = cat("min_film")
-    piv = cat("pivot_film")
+    pad_min = cat("min_film_m")
+    piv = cat("pivot_film_m")
     status, message, valid = _status(spec, conv, pad_min, piv)
     if not valid:
         tot[:] = np.nan
     return BearingResult(
         state=q,
-        omega_rad_s=float(omega_rad_s),
+        speed_rad_s=float(speed_rad_s),
         fy_n=float(tot[0]),
         mx_nm=float(tot[1]),
         mz_nm=float(tot[2]),
-        failed=status != "ok",
+        failed=status is not Status.OK,
         status=status,
         message=message,
         min_film_m=float(pad_min.min()),
         pad_side=tuple(sd.side for sd in sides for _ in range(sd.n_pads)),
         pad_index=np.concatenate([np.arange(sd.n_pads) for sd in sides]),
         tilt_rad=cat("beta"),
-        load_n=cat("load"),
+        load_n=cat("load_n"),
         pad_min_film_m=pad_min,
         pivot_film_m=piv,
         pivot_moment_nm=cat("s_eta"),
@@ -189,30 +198,30 @@ def evaluate(
     )
 
 
-def _status(spec, conv, pad_min, piv) -> tuple[str, str, bool]:
+def _status(spec, conv, pad_min, piv) -> tuple[Status, str, bool]:
     """(status, message, forces_valid). A thin film takes precedence over a pad that did
     not converge (near contact a pad may have no equilibrium above the film floor), but
     forces are only valid when every pad converged."""
     if not np.all(piv > 0):
-        return "outside", "the collar reaches a pad's pivot line (no film)", False
+        return Status.OUTSIDE_DOMAIN, "the collar reaches a pad's pivot line (no film)", False
     valid = bool(np.all(conv))
     hmin = float(pad_min.min())
     if hmin <= spec.failure_film_m:
         msg = (
-            f"minimum film {hmin * 1e6:.2f} um <= failure threshold "
-            f"{spec.failure_film_m * 1e6:.2f} um"
+            f"minimum film {hmin * 1e6:.2f} µm <= failure threshold "
+            f"{spec.failure_film_m * 1e6:.2f} µm"
         )
         if not valid:
             msg += f"; no tilt equilibrium for pads {np.flatnonzero(~conv).tolist()}"
-        return "film", msg, valid
+        return Status.FILM_FAILURE, msg, valid
     if not valid:
         bad = np.flatnonzero(~conv)
         return (
-            "not_converged",
+            Status.NOT_CONVERGED,
             f"pad tilt equilibrium did not converge for pads {bad.tolist()}",
             False,
         )
-    return "ok", "", True
+    return Status.OK, "", True
 
 
 @dataclass(frozen=True)
@@ -246,8 +255,8 @@ def _batch_chunk(spec, states, omega):
         sol, _, shape = _solve_side(spec, side, states, omega, None, False)
         tot += np.array(_side_loads(side, sol, shape))
         conv &= sol.converged.reshape(shape).all(axis=1)
-        hmin = np.minimum(hmin, sol.min_film.reshape(shape).min(axis=1))
-        piv_ok &= (sol.pivot_film.reshape(shape) > 0).all(axis=1)
+        hmin = np.minimum(hmin, sol.min_film_m.reshape(shape).min(axis=1))
+        piv_ok &= (sol.pivot_film_m.reshape(shape) > 0).all(axis=1)
         solves += sol.solves
     bad = ~(conv & piv_ok)
     tot[:, bad] = np.nan
@@ -263,7 +272,7 @@ def _worker(args):
 def evaluate_many(
     spec: ThrustBearingSpec,
     states,
-    omega_rad_s: float,
+    speed_rad_s: float,
     *,
     workers: int = 1,
     chunk: int = CHUNK_STATES,
@@ -279,9 +288,9 @@ def evaluate_many(
     pieces = [q[i : i + chunk] for i in range(0, N, chunk)]
     if workers > 1 and len(pieces) > 1:
         with ProcessPoolExecutor(max_workers=workers) as ex:
-            outs = list(ex.map(_worker, [(spec, s, omega_rad_s) for s in pieces]))
+            outs = list(ex.map(_worker, [(spec, s, speed_rad_s) for s in pieces]))
     else:
-        outs = [_batch_chunk(spec, s, omega_rad_s) for s in pieces]
+        outs = [_batch_chunk(spec, s, speed_rad_s) for s in pieces]
     tot = np.concatenate([o[0] for o in outs], axis=1) if outs else np.zeros((3, 0))
     cat = lambda k: np.concatenate([o[k] for o in outs]) if outs else np.zeros(0)  # noqa: E731
     return BatchResult(
@@ -307,12 +316,12 @@ class PadMoments:
     mz_nm: float
     min_film_m: float
     failed: bool
-    status: str
+    status: Status
     reynolds_solves: int
 
 
 @single_threaded
-def pad_moments(spec: ThrustBearingSpec, state, beta, betadot, omega_rad_s: float) -> PadMoments:
+def pad_moments(spec: ThrustBearingSpec, state, beta, betadot, speed_rad_s: float) -> PadMoments:
     """Pad-dynamics entry point: films at *given* tilts ``beta`` and rates ``betadot``.
 
     ``beta``, ``betadot``: (n_pads_total,) rad and rad/s, direct then reverse. Returns the
@@ -331,15 +340,15 @@ def pad_moments(spec: ThrustBearingSpec, state, beta, betadot, omega_rad_s: floa
         planes = film.pad_planes(side, spec.clearance_m, q[None, :])
         flat = tuple(a.reshape(-1) for a in planes)
         sol = pad.solve_pads(
-            side_grid(spec, side), flat, omega_rad_s, spec.oil.viscosity_along_arc,
+            side_grid(spec, side), flat, speed_rad_s, spec.oil.viscosity_along_arc,
             beta=beta[sl], betadot=betadot[sl], equilibrate=False,
         )  # fmt: skip
         tot += np.array(_side_loads(side, sol, (1, side.n_pads)))[:, 0]
         mom.append(sol.s_eta)
-        load.append(sol.load)
-        hmin.append(sol.min_film)
+        load.append(sol.load_n)
+        hmin.append(sol.min_film_m)
         conv.append(sol.converged)
-        piv.append(sol.pivot_film)
+        piv.append(sol.pivot_film_m)
         solves += sol.solves
     conv = np.concatenate(conv)
     hmin = np.concatenate(hmin)
@@ -353,7 +362,7 @@ def pad_moments(spec: ThrustBearingSpec, state, beta, betadot, omega_rad_s: floa
         mx_nm=float(tot[1]),
         mz_nm=float(tot[2]),
         min_film_m=float(hmin.min()),
-        failed=status != "ok",
+        failed=status is not Status.OK,
         status=status,
         reynolds_solves=solves,
     )

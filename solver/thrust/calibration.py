@@ -40,7 +40,7 @@ class Row:
 @dataclass(frozen=True)
 class CalibrationReport:
     rows: tuple[Row, ...]
-    omega_rad_s: float
+    speed_rad_s: float
 
     @property
     def all_ok(self) -> bool:
@@ -49,7 +49,7 @@ class CalibrationReport:
 
 def calibration_report(
     spec: ThrustBearingSpec,
-    omega_rad_s: float,
+    speed_rad_s: float,
     *,
     mass_kg: float = eqm.REFERENCE_ROTOR_MASS_KG,
     tilt_minimum_loads_n=None,
@@ -59,19 +59,19 @@ def calibration_report(
     rows = []
 
     def eq_lin(load):
-        e = eqm.static_equilibrium(spec, load, omega_rad_s)
-        lin = eqm.linearize(spec, e.y_m, omega_rad_s)
+        e = eqm.static_equilibrium(spec, load, speed_rad_s)
+        lin = eqm.linearize(spec, e.y_m, speed_rad_s)
         return e, lin
 
     e200, l200 = eq_lin(-200e3)
     e0, l0 = eq_lin(0.0)
-    e50 = eqm.static_equilibrium(spec, 50e3, omega_rad_s)
-    et = eqm.static_equilibrium(spec, 0.0, omega_rad_s, 1e-4, 0.0)
+    e50 = eqm.static_equilibrium(spec, 50e3, speed_rad_s)
+    et = eqm.static_equilibrium(spec, 0.0, speed_rad_s, 1e-4, 0.0)
     rows.append(Row("y at -200 kN", "um", e200.y_m * um, -103.0, -113.0, -93.0))
     rows.append(Row("y at +50 kN", "um", e50.y_m * um, 124.0, 114.0, 134.0))
     rows.append(Row("y at zero force, tilt 1e-4 rad", "um", et.y_m * um, 78.0, 68.0, 88.0))
-    f0, z0, _ = eqm.axial_frequency(l0.K[2, 2], l0.C[2, 2], mass_kg)
-    f2, z2, fn2 = eqm.axial_frequency(l200.K[2, 2], l200.C[2, 2], mass_kg)
+    f0, z0, _ = eqm.axial_frequency(l0.k_yy, l0.c_yy, mass_kg)
+    f2, z2, fn2 = eqm.axial_frequency(l200.k_yy, l200.c_yy, mass_kg)
     rows.append(Row("axial damped frequency at 0 kN", "Hz", f0, 15.5, 15.5 * 0.85, 15.5 * 1.15))
     rows.append(Row("axial damped frequency at -200 kN", "Hz", f2, 47.0, 47 * 0.85, 47 * 1.15))
     rows.append(Row("axial damping ratio at -200 kN", "-", z2, 0.28, None, None))
@@ -79,15 +79,15 @@ def calibration_report(
     area = spec.direct.n_pads * spec.direct.pad_area_m2
     rows.append(Row("mean specific load at -200 kN", "MPa", 200e3 / area / 1e6, 2.5, 2.0, 3.0,
                     guideline=True))  # fmt: skip
-    r200 = evaluate(spec, [e200.y_m, 0, 0], omega_rad_s, fields=True)
+    r200 = evaluate(spec, [e200.y_m, 0, 0], speed_rad_s, fields=True)
     rows.append(Row("peak pressure at -200 kN", "MPa", r200.peak_pressure_pa() / 1e6, 5.0,
                     None, None))  # fmt: skip
     rows.append(Row("min film at -200 kN", "um", r200.min_film_m * um, None, None, None))
     loads = np.linspace(-60e3, 30e3, 19) if tilt_minimum_loads_n is None else tilt_minimum_loads_n
     ktt = []
     for f in loads:
-        e = eqm.static_equilibrium(spec, float(f), omega_rad_s)
-        ktt.append(eqm.linearize(spec, e.y_m, omega_rad_s).K[0, 0])
+        e = eqm.static_equilibrium(spec, float(f), speed_rad_s)
+        ktt.append(eqm.linearize(spec, e.y_m, speed_rad_s).k_tilt)
     ktt = np.asarray(ktt)
     k = int(np.argmin(ktt))
     if 0 < k < len(loads) - 1:  # parabola through the three points about the minimum
@@ -108,7 +108,7 @@ def calibration_report(
                 None,
             )
         )
-    return CalibrationReport(tuple(rows), omega_rad_s)
+    return CalibrationReport(tuple(rows), speed_rad_s)
 
 
 def format_report(rep: CalibrationReport) -> list[list]:

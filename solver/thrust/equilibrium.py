@@ -7,8 +7,9 @@ film opens, the reverse film closes), so the root is unique; it is bracketed and
 Brent's method, starting from the aligned-pad similarity estimate
 ``F_y ~ C_D/(cl/2 + y)^2 - C_R/(cl/2 - y)^2``.
 
-Linearization: generalized coordinates ``q = (theta, psi, y)`` and loads
-``Q = (M_x, M_z, F_y)``; about an equilibrium ``Q = Q0 - K dq - C qdot`` with
+Linearization: generalized coordinates ``q = (y, theta, psi)`` and loads
+``Q = (F_y, M_x, M_z)`` (the orders of :mod:`solver.collar`); about an equilibrium
+``Q = Q0 - K dq - C qdot`` with
 ``K_ij = -dQ_i/dq_j``, ``C_ij = -dQ_i/dqdot_j``, all nine terms by central differences.
 The pads re-equilibrate at every perturbed state (tilt-relaxed coefficients; the pads are
 quasi-static, no betadot). Steps: ``DY_STEP`` in y, the same collar-edge displacement in
@@ -26,6 +27,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from solver._blas import single_threaded
+from solver.status import Outcome, Status
 from solver.thrust import bearing, pad
 from solver.thrust.spec import ThrustBearingSpec
 
@@ -45,41 +47,64 @@ class Equilibrium:
     psi_rad: float
     y_m: float
     result: bearing.BearingResult | None  # bearing state at the root
-    status: str  # "ok", "failed" (root is a FAILED state), "no_root"
+    status: Status  # ok; the root's film failure status; no_root
     message: str
     evaluations: int
     reynolds_solves: int
 
+    @property
+    def outcome(self) -> Outcome:
+        return Outcome(
+            self.status,
+            self.message,
+            {"evaluations": self.evaluations, "reynolds_solves": self.reynolds_solves},
+        )
+
 
 @dataclass(frozen=True)
 class Linearization:
-    """K and C (3x3 over theta, psi, y; rows M_x, M_z, F_y) about a state."""
+    """K and C (3x3, rows F_y, M_x, M_z; columns y, theta, psi: :mod:`solver.collar`)."""
 
-    q0: np.ndarray  # (theta, psi, y)
-    forces0: np.ndarray  # (M_x, M_z, F_y)
+    q0: np.ndarray  # (y, theta, psi)
+    forces0: np.ndarray  # (F_y, M_x, M_z)
     K: np.ndarray  # N/m, N/rad, N m/m, N m/rad
     C: np.ndarray
     failed: bool
     evaluations: int
     reynolds_solves: int
 
+    @property
+    def k_yy(self) -> float:
+        """Axial film stiffness −∂F_y/∂y, N/m."""
+        return float(self.K[0, 0])
+
+    @property
+    def c_yy(self) -> float:
+        """Axial film damping −∂F_y/∂ẏ, N s/m."""
+        return float(self.C[0, 0])
+
+    @property
+    def k_tilt(self) -> float:
+        """Tilt stiffness −∂M_x/∂θ, N m/rad."""
+        return float(self.K[1, 1])
+
 
 @single_threaded
-def side_constants(spec: ThrustBearingSpec, omega_rad_s: float) -> tuple[float, float]:
+def side_constants(spec: ThrustBearingSpec, speed_rad_s: float) -> tuple[float, float]:
     """``C_side = W h_pivot^2`` (N m^2) of each side with aligned pads (exact similarity)."""
     out = []
     for side in spec.sides:
         grid = bearing.side_grid(spec, side)
         h = np.array([0.5 * spec.clearance_m])
         z = np.zeros(1)
-        sol = pad.solve_pads(grid, (h, z, z, z, z, z), omega_rad_s, spec.oil.viscosity_along_arc)
-        out.append(float(side.n_pads * sol.load[0] * h[0] ** 2))
+        sol = pad.solve_pads(grid, (h, z, z, z, z, z), speed_rad_s, spec.oil.viscosity_along_arc)
+        out.append(float(side.n_pads * sol.load_n[0] * h[0] ** 2))
     return out[0], out[1]
 
 
-def similarity_y(spec: ThrustBearingSpec, omega_rad_s: float, load_n: float) -> float:
+def similarity_y(spec: ThrustBearingSpec, speed_rad_s: float, load_n: float) -> float:
     """Equilibrium y of the aligned bearing from the similarity law (a first guess)."""
-    cd, cr = side_constants(spec, omega_rad_s)
+    cd, cr = side_constants(spec, speed_rad_s)
     half = 0.5 * spec.clearance_m
     f = lambda y: cd / (half + y) ** 2 - cr / (half - y) ** 2 + load_n  # noqa: E731
     e = 1e-3 * half
@@ -89,7 +114,7 @@ def similarity_y(spec: ThrustBearingSpec, omega_rad_s: float, load_n: float) -> 
 def static_equilibrium(
     spec: ThrustBearingSpec,
     load_n: float,
-    omega_rad_s: float,
+    speed_rad_s: float,
     theta_rad: float = 0.0,
     psi_rad: float = 0.0,
     *,
@@ -104,14 +129,14 @@ def static_equilibrium(
     last = {"beta": beta0, "res": None}
 
     def g(y: float) -> float:
-        r = bearing.evaluate(spec, [y, theta_rad, psi_rad], omega_rad_s, beta0=last["beta"])
+        r = bearing.evaluate(spec, [y, theta_rad, psi_rad], speed_rad_s, beta0=last["beta"])
         count[0] += 1
         count[1] += r.reynolds_solves
         if np.isfinite(r.fy_n):
             last["beta"] = r.tilt_rad
         return r.fy_n + load_n
 
-    y0 = similarity_y(spec, omega_rad_s, load_n) if y_guess is None else y_guess
+    y0 = similarity_y(spec, speed_rad_s, load_n) if y_guess is None else y_guess
     y0 = float(np.clip(y0, -y_max * 0.999, y_max * 0.999))
     w = BRACKET_START
     a, b = max(y0 - w, -y_max), min(y0 + w, y_max)
@@ -132,66 +157,94 @@ def static_equilibrium(
             gb = g(b)
     if not (np.isfinite(ga) and np.isfinite(gb)) or ga * gb > 0:
         return Equilibrium(
-            load_n, theta_rad, psi_rad, math.nan, None, "no_root",
-            f"no equilibrium for {load_n / 1e3:.1f} kN inside |y| < {y_max * 1e6:.1f} um",
+            load_n, theta_rad, psi_rad, math.nan, None, Status.NO_ROOT,
+            f"no equilibrium for {load_n / 1e3:.1f} kN inside |y| < {y_max * 1e6:.1f} µm",
             count[0], count[1],
         )  # fmt: skip
     y = float(brentq(g, a, b, xtol=Y_XTOL, rtol=1e-12))
-    res = bearing.evaluate(spec, [y, theta_rad, psi_rad], omega_rad_s, beta0=last["beta"])
+    res = bearing.evaluate(spec, [y, theta_rad, psi_rad], speed_rad_s, beta0=last["beta"])
     count[0] += 1
     count[1] += res.reynolds_solves
-    status = "failed" if res.failed else "ok"
+    status = res.status
     return Equilibrium(load_n, theta_rad, psi_rad, y, res, status, res.message, count[0], count[1])
 
 
-def _q_to_state(q, qd) -> np.ndarray:
-    th, ps, y = q
-    thd, psd, yd = qd
-    return np.array([y, th, ps, yd, thd, psd])
+def force_jacobian(
+    spec: ThrustBearingSpec,
+    state,
+    speed_rad_s: float,
+    columns,
+    steps,
+    *,
+    central: bool = True,
+    base: bearing.BearingResult | None = None,
+    beta0=None,
+) -> tuple[np.ndarray, int, int, bool]:
+    """Finite-difference Jacobian ``∂(F_y, M_x, M_z)/∂state[columns]`` (3, len(columns)).
+
+    The one finite-difference mechanism of the film forces (issue 9): central differences
+    for the linearized coefficients, forward differences from a known ``base`` result for
+    Newton tangents. The pads re-equilibrate at every perturbed state, starting from
+    ``beta0`` (default: the base tilts). Returns ``(J, evaluations, reynolds_solves,
+    failed)``.
+    """
+    x0 = np.zeros(6)
+    s = np.asarray(state, float).ravel()
+    x0[: s.size] = s
+    n_eval = n_sol = 0
+    failed = False
+    if base is None and not central:
+        base = bearing.evaluate(spec, x0, speed_rad_s, beta0=beta0)
+        n_eval += 1
+        n_sol += base.reynolds_solves
+        failed |= base.failed
+    b0 = beta0 if beta0 is not None else (None if base is None else base.tilt_rad)
+    J = np.empty((3, len(columns)))
+    for k, (j, h) in enumerate(zip(columns, steps, strict=True)):
+        vals = []
+        for sgn in (1.0, -1.0) if central else (1.0,):
+            x = x0.copy()
+            x[j] += sgn * h
+            r = bearing.evaluate(spec, x, speed_rad_s, beta0=b0)
+            n_eval += 1
+            n_sol += r.reynolds_solves
+            failed |= r.failed
+            vals.append(r.forces)
+        J[:, k] = (vals[0] - vals[1]) / (2.0 * h) if central else (vals[0] - base.forces) / h
+    return J, n_eval, n_sol, failed
 
 
-def _loads(r: bearing.BearingResult) -> np.ndarray:
-    return np.array([r.mx_nm, r.mz_nm, r.fy_n])
+def stiffness_fd(
+    spec: ThrustBearingSpec, coords, speed_rad_s: float, base: bearing.BearingResult, steps
+) -> tuple[np.ndarray, int, int]:
+    """Tangent stiffness ``K = −∂F/∂(y, θ, ψ)`` by forward differences from ``base`` (Newton)."""
+    J, n_eval, n_sol, _ = force_jacobian(
+        spec, coords, speed_rad_s, (0, 1, 2), steps, central=False, base=base
+    )
+    return -J, n_eval, n_sol
 
 
 def linearize(
     spec: ThrustBearingSpec,
     y_m: float,
-    omega_rad_s: float,
+    speed_rad_s: float,
     theta_rad: float = 0.0,
     psi_rad: float = 0.0,
     *,
     beta0=None,
 ) -> Linearization:
-    """Full 3x3 K and C over (theta, psi, y) about a static state, by central differences."""
-    q0 = np.array([theta_rad, psi_rad, y_m])
-    base = bearing.evaluate(spec, _q_to_state(q0, np.zeros(3)), omega_rad_s, beta0=beta0)
-    b0 = base.tilt_rad
+    """Full 3x3 K and C over (y, theta, psi) about a static state, by central differences."""
+    q0 = np.array([y_m, theta_rad, psi_rad])
+    base = bearing.evaluate(spec, q0, speed_rad_s, beta0=beta0)
     R = spec.collar_outer_radius_m
-    dq = np.array([DY_STEP / R, DY_STEP / R, DY_STEP])
-    dv = np.array([DV_STEP / R, DV_STEP / R, DV_STEP])
-    K = np.zeros((3, 3))
-    C = np.zeros((3, 3))
-    failed = base.failed
-    solves = base.reynolds_solves
-    n = 1
-    for j in range(3):
-        for M, step, which in ((K, dq, "q"), (C, dv, "v")):
-            e = np.zeros(3)
-            e[j] = step[j]
-            vals = []
-            for sgn in (1.0, -1.0):
-                if which == "q":
-                    st = _q_to_state(q0 + sgn * e, np.zeros(3))
-                else:
-                    st = _q_to_state(q0, sgn * e)
-                r = bearing.evaluate(spec, st, omega_rad_s, beta0=b0)
-                failed |= r.failed
-                solves += r.reynolds_solves
-                n += 1
-                vals.append(_loads(r))
-            M[:, j] = -(vals[0] - vals[1]) / (2.0 * step[j])
-    return Linearization(q0, _loads(base), K, C, bool(failed), n, solves)
+    dq = (DY_STEP, DY_STEP / R, DY_STEP / R)
+    dv = (DV_STEP, DV_STEP / R, DV_STEP / R)
+    Jq, n1, s1, f1 = force_jacobian(spec, q0, speed_rad_s, (0, 1, 2), dq, base=base)
+    Jv, n2, s2, f2 = force_jacobian(spec, q0, speed_rad_s, (3, 4, 5), dv, base=base)
+    failed = base.failed or f1 or f2
+    return Linearization(
+        q0, base.forces, -Jq, -Jv, bool(failed), 1 + n1 + n2, base.reynolds_solves + s1 + s2
+    )
 
 
 def axial_frequency(k_yy: float, c_yy: float, mass_kg: float = REFERENCE_ROTOR_MASS_KG):
@@ -210,11 +263,11 @@ class CurvePoint:
     y_m: float
     K: np.ndarray
     C: np.ndarray
-    forces: np.ndarray  # (M_x, M_z, F_y) at the equilibrium
+    forces: np.ndarray  # (F_y, M_x, M_z) at the equilibrium
     min_film_m: float
     axial_frequency_hz: float
     axial_damping_ratio: float
-    status: str
+    status: Status
 
 
 @dataclass(frozen=True)
@@ -223,7 +276,7 @@ class LoadCurve:
 
     theta_rad: float
     psi_rad: float
-    omega_rad_s: float
+    speed_rad_s: float
     points: tuple[CurvePoint, ...]
     evaluations: int
     reynolds_solves: int
@@ -239,7 +292,7 @@ def default_loads_n(n: int = 26) -> np.ndarray:
 
 def load_curve(
     spec: ThrustBearingSpec,
-    omega_rad_s: float,
+    speed_rad_s: float,
     loads_n=None,
     theta_rad: float = 0.0,
     psi_rad: float = 0.0,
@@ -253,7 +306,7 @@ def load_curve(
     nev = nsol = 0
     beta = None
     for f in loads:
-        eq = static_equilibrium(spec, float(f), omega_rad_s, theta_rad, psi_rad, beta0=beta)
+        eq = static_equilibrium(spec, float(f), speed_rad_s, theta_rad, psi_rad, beta0=beta)
         nev += eq.evaluations
         nsol += eq.reynolds_solves
         K = np.full((3, 3), np.nan)
@@ -263,16 +316,16 @@ def load_curve(
         status = eq.status
         if eq.result is not None:
             beta = eq.result.tilt_rad
-            forces = _loads(eq.result)
+            forces = eq.result.forces
             hmin = eq.result.min_film_m
             if coefficients:
-                lin = linearize(spec, eq.y_m, omega_rad_s, theta_rad, psi_rad, beta0=beta)
+                lin = linearize(spec, eq.y_m, speed_rad_s, theta_rad, psi_rad, beta0=beta)
                 K, C = lin.K, lin.C
                 nev += lin.evaluations
                 nsol += lin.reynolds_solves
-                if lin.failed and status == "ok":
-                    status = "failed"
-        fd, zeta, _ = axial_frequency(K[2, 2], C[2, 2], mass_kg) if coefficients else (
+                if lin.failed and status is Status.OK:
+                    status = Status.FILM_FAILURE
+        fd, zeta, _ = axial_frequency(K[0, 0], C[0, 0], mass_kg) if coefficients else (
             math.nan, math.nan, math.nan)  # fmt: skip
         pts.append(CurvePoint(float(f), eq.y_m, K, C, forces, hmin, fd, zeta, status))
-    return LoadCurve(theta_rad, psi_rad, omega_rad_s, tuple(pts), nev, nsol)
+    return LoadCurve(theta_rad, psi_rad, speed_rad_s, tuple(pts), nev, nsol)

@@ -46,12 +46,12 @@ class PadSolution:
     """Equilibrated (or fixed-tilt) pads of one pad shape. Arrays have shape (P,)."""
 
     beta: np.ndarray  # tilt, rad
-    load: np.ndarray  # W = integral p dA, N
+    load_n: np.ndarray  # W = integral p dA, N
     s_xi: np.ndarray  # integral p xi dA, N m
     s_eta: np.ndarray  # integral p eta dA = pivot moment M_piv, N m
     dm_dbeta: np.ndarray  # d M_piv / d beta at the solution (cavitated set fixed), N m/rad
-    min_film: np.ndarray  # minimum film over the pad nodes, m
-    pivot_film: np.ndarray  # film at the pivot line, mean radius, m
+    min_film_m: np.ndarray  # minimum film over the pad nodes, m
+    pivot_film_m: np.ndarray  # film at the pivot line, mean radius, m
     converged: np.ndarray  # bool
     iterations: np.ndarray  # Newton sweeps per pad
     solves: int  # pad factorizations in total
@@ -216,12 +216,12 @@ def solve_pads(
     min_film = film_nodes.reshape(P, -1).min(axis=1)
     out = dict(
         beta=beta,
-        load=load,
+        load_n=load,
         s_xi=s_xi,
         s_eta=s_eta,
         dm_dbeta=dmdb,
-        min_film=min_film,
-        pivot_film=h_piv,
+        min_film_m=min_film,
+        pivot_film_m=h_piv,
         converged=conv & ok,
         iterations=iters,
         solves=solves,

@@ -35,7 +35,6 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import lapack
 
-
 LCP_MAX_ITER = 50  # active-set sweeps; an M-matrix LCP terminates long before this
 LCP_TOL = 1e-12  # relative tolerance on p and on the multiplier w when switching sets
 
