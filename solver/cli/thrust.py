@@ -43,19 +43,37 @@ def _thrust_file(model: Path) -> Path:
     return Path(path) if path else model.parent / "thrust_bearing.toml"
 
 
+def _rotor_file(model: Path) -> Path | None:
+    """The rotor file next to a bearing (or the given rotor), None for a bare bearing file."""
+    from solver.model.rotor import resolve_rotor_file
+
+    if model.name == "thrust_bearing.toml" or (
+        model.suffix == ".toml" and model.is_file() and model.name != "rotor.toml"
+    ):
+        candidate = model.parent / "rotor.toml"
+    else:
+        candidate = resolve_rotor_file(model)
+    return candidate if Path(candidate).is_file() else None
+
+
 def _speed_rad_s(args, model: Path) -> float:
     if args.speed_rpm is not None:
         return args.speed_rpm * RPM
-    try:
-        from solver.model.rotor import load_rotor, resolve_rotor_file
-    except ImportError:
-        return DEFAULT_SPEED_RPM * RPM
-    rotor_file = resolve_rotor_file(model) if model.suffix != ".toml" or model.is_dir() else model
-    if model.name == "thrust_bearing.toml":
-        rotor_file = model.parent / "rotor.toml"
-    if not Path(rotor_file).is_file():
+    from solver.model.rotor import load_rotor
+
+    rotor_file = _rotor_file(model)
+    if rotor_file is None:
         return DEFAULT_SPEED_RPM * RPM
     return float(load_rotor(rotor_file).speed_rad_s)
+
+
+def _rotor_mass_kg(model: Path) -> float | None:
+    """Axial inertia for the axial frequency: the rotor's total mass from its model file."""
+    from solver.fe.assembly import assemble_structure
+    from solver.model.rotor import load_rotor
+
+    rotor_file = _rotor_file(model)
+    return None if rotor_file is None else assemble_structure(load_rotor(rotor_file)).total_mass_kg
 
 
 def _spec(args):
@@ -213,7 +231,8 @@ def cmd_curve(args) -> int:
 
     spec, omega = _spec(args)
     loads = None if args.loads_kn is None else np.asarray(args.loads_kn) * 1e3
-    cur = load_curve(spec, omega, loads, args.tilt_rad, args.psi_rad)
+    mass = _rotor_mass_kg(model_path(args))  # None for a bare bearing file: no axial frequency
+    cur = load_curve(spec, omega, loads, args.tilt_rad, args.psi_rad, mass_kg=mass)
     files = []
     if args.plot is not None:
         from solver.plots.thrust import plot_curve
@@ -264,7 +283,13 @@ def cmd_calibration(args) -> int:
     from solver.thrust.calibration import calibration_report, format_report
 
     spec, omega = _spec(args)
-    rep = calibration_report(spec, omega)
+    mass = _rotor_mass_kg(model_path(args))
+    if mass is None:
+        raise ValueError(
+            f"{model_path(args)}: the thrust calibration needs the rotor model (rotor.toml beside "
+            "the bearing file) for the axial mass"
+        )
+    rep = calibration_report(spec, omega, mass_kg=mass)
     if args.json:
         emit_json(
             {

@@ -51,7 +51,7 @@ def calibration_report(
     spec: ThrustBearingSpec,
     speed_rad_s: float,
     *,
-    mass_kg: float = eqm.REFERENCE_ROTOR_MASS_KG,
+    mass_kg: float,
     tilt_minimum_loads_n=None,
 ) -> CalibrationReport:
     """Model versus reference for the calibration targets of issue 3 / SPEC §3."""

@@ -35,7 +35,6 @@ DY_STEP = 0.5e-6  # m, central-difference step in y (and collar-edge motion for 
 DV_STEP = 1e-4  # m/s, central-difference step in ydot (and collar-edge speed for rates)
 Y_XTOL = 1e-10  # m, equilibrium tolerance on y
 BRACKET_START = 2e-6  # m, half-width of the first bracket about the similarity estimate
-REFERENCE_ROTOR_MASS_KG = 48_758.0  # SPEC §1: total rotor mass, the axial inertia
 
 
 @dataclass(frozen=True)
@@ -247,7 +246,7 @@ def linearize(
     )
 
 
-def axial_frequency(k_yy: float, c_yy: float, mass_kg: float = REFERENCE_ROTOR_MASS_KG):
+def axial_frequency(k_yy: float, c_yy: float, mass_kg: float):
     """Damped frequency (Hz) and damping ratio of ``m yddot + c ydot + k y = 0``.
 
     Returns (f_d, zeta, f_n); f_d is 0 when overdamped."""
@@ -298,9 +297,12 @@ def load_curve(
     psi_rad: float = 0.0,
     *,
     coefficients: bool = True,
-    mass_kg: float = REFERENCE_ROTOR_MASS_KG,
+    mass_kg: float | None = None,
 ) -> LoadCurve:
-    """Equilibrium y (and K, C when ``coefficients``) at each static load (N)."""
+    """Equilibrium y (and K, C when ``coefficients``) at each static load (N).
+
+    ``mass_kg`` is the axial inertia (the rotor's total mass, from its model file) for the
+    axial frequency of each point; without it the frequency is NaN."""
     loads = default_loads_n() if loads_n is None else np.asarray(loads_n, float)
     pts = []
     nev = nsol = 0
@@ -325,7 +327,8 @@ def load_curve(
                 nsol += lin.reynolds_solves
                 if lin.failed and status is Status.OK:
                     status = Status.FILM_FAILURE
-        fd, zeta, _ = axial_frequency(K[0, 0], C[0, 0], mass_kg) if coefficients else (
+        fd, zeta, _ = axial_frequency(K[0, 0], C[0, 0], mass_kg) if (
+            coefficients and mass_kg is not None) else (
             math.nan, math.nan, math.nan)  # fmt: skip
         pts.append(CurvePoint(float(f), eq.y_m, K, C, forces, hmin, fd, zeta, status))
     return LoadCurve(theta_rad, psi_rad, speed_rad_s, tuple(pts), nev, nsol)
