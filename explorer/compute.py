@@ -11,22 +11,20 @@ is no load sweep.
 
 from __future__ import annotations
 
-import math
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from solver.fe.assembly import linear_system
 from solver.linear.campbell import CampbellResult, campbell
 from solver.linear.mac import mac
-from solver.linear.modal import ModalResult, modal_analysis
+from solver.linear.modal import ModalResult
 from solver.model.rotor import RotorModel, load_rotor
+from solver.operating import N_MODES, OperatingPoint, journal_speed_range_rad_s, operating_point
 
-N_MODES = 12  # modes listed and tracked (SPEC §4: the first 12)
+__all__ = ["N_MODES", "OperatingPoint"]
 LOAD_RANGE_N = (-200e3, 50e3)  # SPEC §4 static axial load range
 SWEEP_POINTS = 26  # loads in the background sweep (10 kN apart over the range)
 CAMPBELL_SPEEDS = 25  # speeds in the background Campbell sweep
@@ -62,68 +60,15 @@ def load_app_model(path: str | Path) -> AppModel:
     return AppModel(rotor=rotor, machine=machine, path=Path(path))
 
 
-@dataclass(frozen=True)
-class OperatingPoint:
-    """Equilibrium and modes at one (static axial load, speed).
-
-    Equilibrium fields are NaN and ``bearing`` None for a thrust-free model. ``state`` is
-    the solver's own result (a ``LoadPoint``) used as the start of the next computation.
-    """
-
-    load_n: float
-    speed_rad_s: float
-    modes: ModalResult
-    coupled: bool
-    y_m: float = math.nan
-    theta_rad: float = math.nan
-    psi_rad: float = math.nan
-    mx_nm: float = math.nan
-    mz_nm: float = math.nan
-    bearing: Any | None = None  # solver.thrust.BearingResult with fields
-    status: str = "ok"
-    message: str = ""
-    elapsed_s: float = 0.0
-    state: Any | None = field(default=None, repr=False)
-
-    @property
-    def axial_mode(self) -> int:
-        return int(np.argmax(self.modes.axial_participation))
-
-
 def compute_point(
     am: AppModel, load_n: float, speed_rad_s: float, start: OperatingPoint | None = None
 ) -> OperatingPoint:
-    """Equilibrium + modes at a load and speed (raises on a failed computation)."""
-    t0 = time.perf_counter()
-    if am.machine is None:
-        modes = modal_analysis(linear_system(am.rotor, speed_rad_s), n_modes=N_MODES)
-        return OperatingPoint(
-            load_n, speed_rad_s, modes, False, message="no thrust bearing in the model",
-            elapsed_s=time.perf_counter() - t0,
-        )  # fmt: skip
-    from solver.coupled import analyze_load
-
-    prev = start.state if start is not None else None
-    pt = analyze_load(
-        am.machine, load_n, speed_rad_s=speed_rad_s, start=prev, n_modes=N_MODES, fields=True
-    )
-    eq = pt.equilibrium
-    return OperatingPoint(
-        load_n=load_n,
-        speed_rad_s=speed_rad_s,
-        modes=pt.modes,
-        coupled=True,
-        y_m=eq.y_m,
-        theta_rad=eq.theta_rad,
-        psi_rad=eq.psi_rad,
-        mx_nm=eq.mx_nm,
-        mz_nm=eq.mz_nm,
-        bearing=eq.bearing,
-        status=eq.status,
-        message=eq.message,
-        elapsed_s=time.perf_counter() - t0,
-        state=pt,
-    )
+    """Equilibrium + modes at a load and speed: :func:`solver.operating.operating_point`
+    (coupled when the model has a thrust bearing; raises on a failed computation)."""
+    return operating_point(
+        am.rotor, am.machine, load_n if am.coupled else None, speed_rad_s,
+        n_modes=N_MODES, start=start, fields=True,
+    )  # fmt: skip
 
 
 def follow_mode(
@@ -139,12 +84,8 @@ def follow_mode(
 
 def campbell_speeds(rotor: RotorModel, n: int = CAMPBELL_SPEEDS) -> np.ndarray:
     """Speeds of the Campbell sweep, rad/s, within every journal table's range."""
-    hi = CAMPBELL_MAX_FACTOR * rotor.speed_rad_s
-    lo = 0.0
-    for b in rotor.bearings:
-        s0, s1 = b.table.speed_range_rad_s
-        if b.table.speed_rad_s.size > 1:
-            lo, hi = max(lo, s0), min(hi, s1)
+    lo, hi = journal_speed_range_rad_s(rotor)
+    hi = min(hi, CAMPBELL_MAX_FACTOR * rotor.speed_rad_s)
     return np.linspace(max(lo, 0.02 * hi), hi, n)
 
 

@@ -227,7 +227,7 @@ def test_follow_mode_and_exports(w501d):
     )
     assert len(d["modes"][0]["shape"]["u"]["re"]) == m.n_nodes
     rows = export.modes_csv(p).decode().strip().splitlines()
-    assert rows[0].startswith("index,frequency_hz,h,direction") and len(rows) == 9
+    assert rows[0].startswith("number,frequency_hz,h,direction") and len(rows) == 9
     e = json.loads(export.equilibrium_json(p))
     assert e["y_m"] is None and e["coupled"] is False
     assert AppModel(m, None, m.source).coupled is False

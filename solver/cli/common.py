@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from solver.paths import default_model_path
+from solver.records import to_jsonable
 
 
 def add_model_arg(p: argparse.ArgumentParser) -> None:
@@ -31,29 +29,8 @@ def model_path(args: argparse.Namespace) -> Path:
     return args.model if args.model is not None else default_model_path()
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    if isinstance(x, complex):
-        return {"re": x.real, "im": x.imag}
-    if isinstance(x, Path):
-        return str(x)
-    return x
-
-
 def emit_json(obj: dict) -> None:
-    print(json.dumps(_jsonable(obj), indent=1))
+    print(json.dumps(to_jsonable(obj), indent=1))
 
 
 def format_table(headers: list[str], rows: list[list[Any]], floatfmt: str = ".4g") -> str:

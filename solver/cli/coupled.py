@@ -19,6 +19,7 @@ from solver.cli.common import (
     plot_dir,
 )
 from solver.model.rotor import RPM
+from solver.records import equilibrium_record, mode_records, pad_records
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -64,7 +65,6 @@ def _speed(args, machine) -> float:
 
 
 def cmd_equilibrium(args) -> int:
-    from solver.cli.rotor import _equilibrium_json
     from solver.coupled import coupled_equilibrium, hinged_context
 
     m = _machine(args)
@@ -77,23 +77,13 @@ def cmd_equilibrium(args) -> int:
 
         print(f"wrote {plot_equilibrium_line(m, eq, ctx.q0, d)}")
     if args.json:
-        out = _equilibrium_json(eq)
+        out = equilibrium_record(eq)
         out.update(
             {
                 "collar_node": m.collar_node,
                 "thrust_free_theta_rad": free_rot[0],
                 "thrust_free_psi_rad": free_rot[1],
-                "pads": [
-                    {"side": s, "index": int(i), "tilt_rad": t, "load_n": w, "min_film_m": h}
-                    for s, i, t, w, h in zip(
-                        eq.bearing.pad_side,
-                        eq.bearing.pad_index,
-                        eq.bearing.tilt_rad,
-                        eq.bearing.load_n,
-                        eq.bearing.pad_min_film_m,
-                        strict=True,
-                    )
-                ],
+                "pads": pad_records(eq.bearing),
                 "iterations": eq.iterations,
                 "evaluations": eq.evaluations,
                 "nodes": [
@@ -134,7 +124,6 @@ def cmd_equilibrium(args) -> int:
 
 
 def cmd_load_sweep(args) -> int:
-    from solver.cli.rotor import _mode_rows
     from solver.coupled import load_sweep
     from solver.model.rotor import node_labels
 
@@ -186,7 +175,7 @@ def cmd_load_sweep(args) -> int:
                         "unbalance_axial_m": sw.unbalance_axial_m[k],
                         "unbalance_theta_rad": sw.unbalance_theta_rad[k],
                         "unbalance_psi_rad": sw.unbalance_psi_rad[k],
-                        "modes": _mode_rows(p.modes, regions, M)[: args.n_modes],
+                        "modes": mode_records(p.modes, regions=regions, M=M)[: args.n_modes],
                     }
                     for k, p in enumerate(sw.points)
                 ],

@@ -17,6 +17,7 @@ from solver.cli.common import (
     plot_dir,
 )
 from solver.model.rotor import RPM, load_rotor
+from solver.records import equilibrium_record, mode_records, shape_record
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -126,42 +127,24 @@ def _add_coupled_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _system(args, model, speed):
-    """(linear system, coupled load point or None) for the modes/frf commands."""
-    from solver.fe.assembly import linear_system
+def _operating_point(args, model, speed, **kw):
+    """The thrust-free or coupled operating point for modes/frf (solver.operating)."""
+    from solver.operating import operating_point
 
     if args.load_kn is None:
         if args.collar_node is not None:
             raise ValueError(
                 "--collar-node needs --load-kn (it only matters with the thrust bearing)"
             )
-        return linear_system(model, speed), None
-    from solver.coupled import analyze_load, load_machine
+        return operating_point(model, None, None, speed, **kw)
+    from solver.coupled import load_machine
 
     machine = load_machine(model_path(args), collar_node=args.collar_node)
-    point = analyze_load(machine, args.load_kn * 1e3, speed_rad_s=speed, n_modes=args_n_modes(args))
-    return point.system, point
+    return operating_point(machine.rotor, machine, args.load_kn * 1e3, speed, **kw)
 
 
 def args_n_modes(args) -> int:
     return getattr(args, "n_modes", 12) or 12
-
-
-def _equilibrium_json(eq) -> dict:
-    return {
-        "load_n": eq.load_n,
-        "y_m": eq.y_m,
-        "theta_rad": eq.theta_rad,
-        "psi_rad": eq.psi_rad,
-        "mx_nm": eq.mx_nm,
-        "mz_nm": eq.mz_nm,
-        "fy_n": eq.fy_n,
-        "min_film_m": eq.bearing.min_film_m,
-        "reactions": [
-            {"bearing": n, "fx_n": f[0], "fz_n": f[1]}
-            for n, f in zip(eq.bearing_names, eq.reactions_n, strict=True)
-        ],
-    }
 
 
 def _speed(args, model) -> float:
@@ -226,56 +209,19 @@ def cmd_model(args) -> int:
     return 0
 
 
-def _mode_rows(modes, regions, M):
-    from solver.linear.modal import region_shares
-
-    out = []
-    for k in range(len(modes)):
-        rs = region_shares(modes.shapes[k], M, regions)
-        reg, share = max(rs.items(), key=lambda kv: kv[1])
-        out.append(
-            {
-                "number": k + 1,
-                "frequency_hz": float(modes.frequency_hz[k]),
-                "h": float(modes.h[k]),
-                "direction": modes.direction[k],
-                "whirl": modes.whirl[k],
-                "whirl_ratio": float(modes.whirl_ratio[k]),
-                "axial_participation": float(modes.axial_participation[k]),
-                "energy_share": {
-                    "horizontal": float(modes.energy_share[k, 0]),
-                    "vertical": float(modes.energy_share[k, 1]),
-                    "axial": float(modes.energy_share[k, 2]),
-                },
-                "eigenvalue": complex(modes.eigenvalues[k]),
-                "region": reg,
-                "region_share": share,
-            }
-        )
-    return out
-
-
-def _shape_json(modes, k, normalize: str):
-    from solver.linear.modal import normalize_per_direction
-
-    if normalize == "per-direction":
-        d = normalize_per_direction(modes.shapes[k], modes.n_nodes)
-    else:
-        d = modes.node_shapes(k)
-    return {key: {"re": np.real(v), "im": np.imag(v)} for key, v in d.items()}
-
-
 def cmd_modes(args) -> int:
     from solver.fe.assembly import assemble_structure
-    from solver.linear.modal import modal_analysis
     from solver.model.rotor import node_labels
 
     model = load_rotor(model_path(args))
     speed = _speed(args, model)
     st = assemble_structure(model)
-    sys_, point = _system(args, model, speed)
-    modes = modal_analysis(sys_, n_modes=args.n_modes, fmax_hz=args.fmax_hz, h_max=args.h_max)
-    rows = _mode_rows(modes, node_labels(model), st.M)
+    op = _operating_point(
+        args, model, speed, n_modes=args.n_modes, fmax_hz=args.fmax_hz, h_max=args.h_max
+    )
+    point = op.state  # coupled load point or None
+    modes = op.modes
+    rows = mode_records(modes, regions=node_labels(model), M=st.M)
     roots = {
         "n_listed": len(modes),
         "n_modes": args.n_modes,
@@ -289,7 +235,7 @@ def cmd_modes(args) -> int:
     }
     if args.shapes:
         for k, r in enumerate(rows):
-            r["shape"] = _shape_json(modes, k, args.normalize)
+            r["shape"] = shape_record(modes, k, args.normalize)
     if (d := plot_dir(args)) is not None:
         from solver.plots.rotor import plot_mode_shapes
 
@@ -303,7 +249,7 @@ def cmd_modes(args) -> int:
             "roots": roots,
         }
         if point is not None:
-            out["equilibrium"] = _equilibrium_json(point.equilibrium)
+            out["equilibrium"] = equilibrium_record(point.equilibrium)
             out["axial_mode"] = int(np.argmax(modes.axial_participation)) + 1
         emit_json(out)
         return 0
@@ -588,7 +534,8 @@ def cmd_frf(args) -> int:
     out_txt = args.out_dof or args.in_dof
     i_out = parse_dof(model, out_txt)
     f = np.linspace(args.fmin_hz, args.fmax_hz, args.n_freq)
-    sys_, point = _system(args, model, speed)
+    op = _operating_point(args, model, speed, with_modes=False)
+    sys_, point = op.system, op.state
     res = frf(sys_, i_in, i_out, f)
     amp = res.amplitude(0)
     from scipy.signal import find_peaks
@@ -610,7 +557,7 @@ def cmd_frf(args) -> int:
             "thrust_bearing": point is not None,
         }
         if point is not None:
-            out["equilibrium"] = _equilibrium_json(point.equilibrium)
+            out["equilibrium"] = equilibrium_record(point.equilibrium)
         emit_json(out)
         return 0
     where = "thrust-free" if point is None else f"coupled, static load {args.load_kn:.1f} kN"
@@ -627,7 +574,7 @@ def cmd_frf(args) -> int:
 
 
 def cmd_calibration(args) -> int:
-    from solver.calibration import REFERENCE_COLLAR_ROTATION_RAD, calibration_table
+    from solver.calibration import calibration_table
 
     model = load_rotor(model_path(args))
     res = calibration_table(model)
@@ -653,8 +600,14 @@ def cmd_calibration(args) -> int:
                     for r in res.rows
                 ],
                 "collar_rotation": [
-                    {"node": n, "model_rad": v, "reference_rad": REFERENCE_COLLAR_ROTATION_RAD[n]}
-                    for n, v in res.collar_rotation_rad.items()
+                    {
+                        "node": c.node,
+                        "name": c.name,
+                        "model_rad": c.model_rad,
+                        "reference_rad": c.reference_rad,
+                        "tolerance": c.tolerance,
+                    }
+                    for c in res.rotations
                 ],
             }
         )
@@ -695,11 +648,11 @@ def cmd_calibration(args) -> int:
             ".3g",
         )
     )
-    for n, v in res.collar_rotation_rad.items():
-        ref = REFERENCE_COLLAR_ROTATION_RAD[n]
+    for c in res.rotations:
+        target = "" if c.tolerance is None else f", target ±{c.tolerance:.0%}"
         print(
-            f"gravity rotation at node {n}: model {v:.3e} rad, reference {ref:.3e} rad "
-            f"({(v / ref - 1) * 100:+.1f}%{', target ±10%' if n == 22 else ''})"
+            f"gravity rotation at node {c.node} ({c.name}): model {c.model_rad:.3e} rad, "
+            f"reference {c.reference_rad:.3e} rad ({c.error * 100:+.1f}%{target})"
         )
     print("calibration: " + ("PASS" if res.ok else "FAIL"))
     return 0 if res.ok else 1

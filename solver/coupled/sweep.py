@@ -40,7 +40,7 @@ class LoadPoint:
     equilibrium: CoupledEquilibrium
     linearization: Linearization
     system: LinearSystem
-    modes: ModalResult
+    modes: ModalResult | None  # None when analyze_load(..., with_modes=False)
 
     @property
     def load_n(self) -> float:
@@ -69,6 +69,9 @@ def analyze_load(
     n_modes: int = 12,
     context: HingedContext | None = None,
     fields: bool = False,
+    fmax_hz: float | None = None,
+    h_max: float | None = None,
+    with_modes: bool = True,
 ) -> LoadPoint:
     """Coupled equilibrium + linearization + modes at one static axial load (N)."""
     ctx = context if context is not None else hinged_context(machine)
@@ -87,7 +90,9 @@ def analyze_load(
     )
     lin = bearing_linearization(machine, eq, speed_rad_s)
     sys = coupled_system(machine, lin, speed_rad_s, ctx.structure)
-    modes = modal_analysis(sys, n_modes=n_modes)
+    modes = (
+        modal_analysis(sys, n_modes=n_modes, fmax_hz=fmax_hz, h_max=h_max) if with_modes else None
+    )
     return LoadPoint(eq, lin, sys, modes)
 
 
