@@ -105,7 +105,8 @@ def equilibrium_record(eq) -> dict:
         "mx_nm": eq.mx_nm,
         "mz_nm": eq.mz_nm,
         "fy_n": eq.fy_n,
-        "min_film_m": eq.bearing.min_film_m,
+        "min_film_m": eq.min_film_m,
+        "force_model": eq.force_model,
         "status": eq.status,
         "message": eq.message,
         "reactions": [

@@ -83,7 +83,7 @@ def cmd_equilibrium(args) -> int:
                 "collar_node": m.collar_node,
                 "thrust_free_theta_rad": free_rot[0],
                 "thrust_free_psi_rad": free_rot[1],
-                "pads": pad_records(eq.bearing),
+                "pads": [] if eq.bearing is None else pad_records(eq.bearing),
                 "iterations": eq.iterations,
                 "evaluations": eq.evaluations,
                 "nodes": [
@@ -106,7 +106,7 @@ def cmd_equilibrium(args) -> int:
         ["M_x (film on collar)", f"{eq.mx_nm:.1f} N m", "-"],
         ["M_z (film on collar)", f"{eq.mz_nm:.3g} N m", "-"],
         ["F_y (film on collar)", f"{eq.fy_n / 1e3:.3f} kN", "-"],
-        ["min film", f"{eq.bearing.min_film_m * 1e6:.2f} um", "-"],
+        ["min film", f"{eq.min_film_m * 1e6:.2f} µm", "-"],
     ]
     print(format_table(["quantity", "coupled", "thrust-free"], rows))
     print(

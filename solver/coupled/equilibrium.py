@@ -27,8 +27,11 @@ import numpy as np
 from solver.coupled.machine import Machine
 from solver.fe.assembly import Structure, gravity_vector
 from solver.fe.static import HingedStatics, hinged_statics
+from solver.forces.base import ForceBatch, ForceModel
+from solver.forces.reynolds import ReynoldsForceModel
+from solver.forces.statics import axial_equilibrium
 from solver.status import Outcome, SolverError, Status
-from solver.thrust import BearingResult, evaluate, static_equilibrium, stiffness_fd
+from solver.thrust import BearingResult
 
 TOL_ROT = 1e-11  # rad: Newton step tolerance on the collar rotations
 TOL_Y = 1e-11  # m: Newton step tolerance on y (0.01 nm)
@@ -99,7 +102,10 @@ class CoupledEquilibrium:
     q: np.ndarray
     reactions_n: np.ndarray
     bearing_names: tuple[str, ...]
-    bearing: BearingResult
+    bearing: BearingResult | None  # Reynolds pad results at the state (None for surrogates
+    #                               unless fields were asked for)
+    min_film_m: float  # NaN when the force model does not know the film
+    force_model: str
     status: Status
     message: str
     iterations: int
@@ -131,18 +137,22 @@ def coupled_equilibrium(
     guess: np.ndarray | None = None,
     context: HingedContext | None = None,
     fields: bool = False,
+    force_model: ForceModel | None = None,
 ) -> CoupledEquilibrium:
     """Coupled equilibrium at a static axial load ``load_n`` (N; negative toward −y).
 
-    ``start`` (the previous point of a continuation) gives the initial coordinates (y, θ, ψ)
-    and pad tilts; ``tangent`` an initial 3 x 3 bearing stiffness K over (y, θ, ψ) (e.g. the
-    last linearization); ``guess`` predicted coordinates at this load (e.g. the secant of the
-    two previous continuation points), used with ``start``'s pad tilts instead of the robust
-    bracketed predictor. Without a start, Newton begins at the thrust-free collar rotations
-    with y from the bearing-only equilibrium at that tilt. Raises :class:`EquilibriumError` on a
-    non-physical state instead of returning one.
+    ``force_model`` is any collar-force model (:mod:`solver.forces`; default the Reynolds
+    solver). ``start`` (the previous point of a continuation) gives the initial coordinates
+    (y, θ, ψ); ``tangent`` an initial 3 x 3 bearing stiffness K over (y, θ, ψ) (e.g. the last
+    linearization); ``guess`` predicted coordinates at this load (e.g. the secant of the two
+    previous continuation points), used instead of the robust bracketed predictor. Without a
+    start, Newton begins at the thrust-free collar rotations with y from the bearing-only
+    equilibrium at that tilt. ``fields`` adds the Reynolds pad fields at the result (for
+    views), whatever the model. Raises :class:`EquilibriumError` on a non-physical state
+    instead of returning one.
     """
     spec = machine.thrust
+    fm = force_model if force_model is not None else ReynoldsForceModel(spec)
     omega = machine.rotor.speed_rad_s if speed_rad_s is None else float(speed_rad_s)
     ctx = context if context is not None else hinged_context(machine)
     a, b = ctx.collar_dofs
@@ -150,46 +160,59 @@ def coupled_equilibrium(
     Fcc = ctx.flexibility
     n_eval = n_sol = 0
 
-    def bearing_at(x, beta, want_fields=False, raise_on_fail=True):
+    def bearing_at(x, raise_on_fail=True) -> ForceBatch:
         nonlocal n_eval, n_sol
-        r = evaluate(spec, x, omega, beta0=beta, fields=want_fields)
+        fb = fm.evaluate(np.asarray(x, float), omega)
         n_eval += 1
-        n_sol += r.reynolds_solves
-        if r.failed and raise_on_fail:
-            raise EquilibriumError(Outcome(Status.FILM_FAILURE,
-                f"thrust film failed at {load_n / 1e3:.1f} kN (y={x[0] * 1e6:.1f} µm, "
-                f"θ={x[1]:.3e} rad, ψ={x[2]:.3e} rad): {r.message}"
+        n_sol += int(fb.counters.get("reynolds_solves", 0))
+        if not fb.ok[0] and raise_on_fail:
+            st = fb.status[0]
+            raise EquilibriumError(Outcome(st,
+                f"thrust film ({fm.name}) failed at {load_n / 1e3:.1f} kN (y={x[0] * 1e6:.1f} µm, "
+                f"θ={x[1]:.3e} rad, ψ={x[2]:.3e} rad): {fb.messages[0]}"
             ))  # fmt: skip
-        return r
+        return fb
 
-    def axial_root(theta, psi, y_guess, beta):
+    def axial_root(theta, psi, y_guess):
         """Robust predictor: bracketed bearing-only root in y at fixed tilt."""
-        nonlocal n_eval, n_sol
-        e = static_equilibrium(
-            spec, load_n, omega, float(theta), float(psi), y_guess=y_guess, beta0=beta
-        )
+        nonlocal n_eval
+        e = axial_equilibrium(fm, spec, load_n, omega, float(theta), float(psi), y_guess=y_guess)
         n_eval += e.evaluations
-        n_sol += e.reynolds_solves
-        if e.status is not Status.OK or e.result is None:
+        if e.status is not Status.OK:
             raise EquilibriumError(
                 f"no bearing equilibrium at {load_n / 1e3:.1f} kN: {e.message}", Status.NO_ROOT
             )
-        return e.y_m, e.result.tilt_rad
+        return e.y_m
+
+    def fd_tangent(x, r0):
+        """K = −∂F/∂(y, θ, ψ): the model's own Jacobian, or forward differences."""
+        nonlocal n_eval, n_sol
+        if getattr(fm, "analytic_jacobian", False):
+            fb = fm.evaluate(x, omega, jacobian=True)
+            n_eval += 1
+            return -fb.jacobian[0, :, :3]
+        steps = (FD_Y, FD_ROT, FD_ROT)
+        J = np.empty((3, 3))
+        pert = np.repeat(np.asarray(x, float)[None, :], 3, axis=0)
+        pert[np.arange(3), np.arange(3)] += steps
+        for j in range(3):  # one at a time: single states keep the model's warm start
+            fb = bearing_at(pert[j])
+            J[:, j] = (fb.forces[0] - r0.forces[0]) / steps[j]
+        return -J
 
     if start is not None:
         x = start.collar_state.copy()
-        beta = start.bearing.tilt_rad
-        if guess is not None and not bearing_at(guess, beta, raise_on_fail=False).failed:
+        if guess is not None and bearing_at(guess, raise_on_fail=False).ok[0]:
             x = np.asarray(guess, float).copy()
         elif start.load_n != load_n:  # the film hardens with load: a tangent step overshoots
-            x[0], beta = axial_root(x[1], x[2], x[0], beta)
+            x[0] = axial_root(x[1], x[2], x[0])
             tangent = None
     else:
-        y0, beta = axial_root(rot0[0], rot0[1], None, None)
+        y0 = axial_root(rot0[0], rot0[1], None)
         x = np.array([y0, rot0[0], rot0[1]])
 
     def residual(x, r):
-        f = r.forces
+        f = r.forces[0]
         return np.concatenate([[load_n + f[0]], x[1:] - rot0 - Fcc @ f[1:]])
 
     def jacobian(Kb):
@@ -199,14 +222,7 @@ def coupled_equilibrium(
         J[1:, :] = np.eye(3)[1:] + Fcc @ Kb[1:, :]
         return J
 
-    def fd_tangent(x, r0):
-        nonlocal n_eval, n_sol
-        Kb, ne, ns = stiffness_fd(spec, x, omega, r0, steps=(FD_Y, FD_ROT, FD_ROT))
-        n_eval += ne
-        n_sol += ns
-        return Kb
-
-    r = bearing_at(x, beta)
+    r = bearing_at(x)
     Kb = tangent
     if Kb is None:
         Kb = fd_tangent(x, r)
@@ -219,12 +235,12 @@ def coupled_equilibrium(
         R = residual(x, r)
         dx = -np.linalg.solve(J, R)
         for _ in range(MAX_BACKTRACK):  # halve steps that leave the film (non-physical trial)
-            trial = bearing_at(x + dx, r.tilt_rad, raise_on_fail=False)
-            if not trial.failed:
+            trial = bearing_at(x + dx, raise_on_fail=False)
+            if trial.ok[0]:
                 break
             dx = 0.5 * dx
         else:
-            bearing_at(x + dx, r.tilt_rad)  # raises with the failure message
+            bearing_at(x + dx)  # raises with the failure message
         x = x + dx
         r = trial
         done = abs(dx[0]) < TOL_Y and abs(dx[1]) < TOL_ROT and abs(dx[2]) < TOL_ROT
@@ -241,9 +257,12 @@ def coupled_equilibrium(
             f"coupled equilibrium at {load_n / 1e3:.1f} kN did not converge "
             f"in {MAX_ITER} iterations"
         )
-    if fields:
-        r = bearing_at(x, r.tilt_rad, want_fields=True)
-    f = r.forces
+    bearing = None
+    if fields or isinstance(fm, ReynoldsForceModel):  # pad results (and fields) for views
+        rey = fm if isinstance(fm, ReynoldsForceModel) else ReynoldsForceModel(spec)
+        bearing = rey.bearing_result(x, omega, fields=fields)
+        n_sol += bearing.reynolds_solves
+    f = r.forces[0]
     q = ctx.q0 + ctx.unit @ f[1:]
     q[-1] = x[0]
     ext = ctx.W.copy()
@@ -262,7 +281,9 @@ def coupled_equilibrium(
         q=q,
         reactions_n=reactions,
         bearing_names=tuple(bb.name for bb in rotor.bearings),
-        bearing=r,
+        bearing=bearing,
+        min_film_m=float(r.min_film_m[0]) if r.min_film_m is not None else float("nan"),
+        force_model=fm.name,
         status=Status.OK,
         message=f"converged in {it} iterations",
         iterations=it,

@@ -25,6 +25,8 @@ from solver.coupled.equilibrium import (
 from solver.coupled.machine import Machine
 from solver.coupled.system import bearing_linearization, coupled_system
 from solver.fe.assembly import LinearSystem
+from solver.forces.base import ForceModel
+from solver.forces.reynolds import ReynoldsForceModel
 from solver.linear.harmonic import dynamic_stiffness, steady_response, unbalance_force
 from solver.linear.mac import take_tracked, track
 from solver.linear.modal import ModalResult, classify_direction, modal_analysis
@@ -72,9 +74,12 @@ def analyze_load(
     fmax_hz: float | None = None,
     h_max: float | None = None,
     with_modes: bool = True,
+    force_model: ForceModel | None = None,
 ) -> LoadPoint:
-    """Coupled equilibrium + linearization + modes at one static axial load (N)."""
+    """Coupled equilibrium + linearization + modes at one static axial load (N), on any
+    collar-force model (default the Reynolds solver)."""
     ctx = context if context is not None else hinged_context(machine)
+    fm = force_model if force_model is not None else ReynoldsForceModel(machine.thrust)
     tangent = None
     if isinstance(start, LoadPoint):
         tangent = start.linearization.K
@@ -87,8 +92,9 @@ def analyze_load(
         tangent=tangent,
         context=ctx,
         fields=fields,
+        force_model=fm,
     )
-    lin = bearing_linearization(machine, eq, speed_rad_s)
+    lin = bearing_linearization(machine, eq, speed_rad_s, fm)
     sys = coupled_system(machine, lin, speed_rad_s, ctx.structure)
     modes = (
         modal_analysis(sys, n_modes=n_modes, fmax_hz=fmax_hz, h_max=h_max) if with_modes else None
@@ -140,10 +146,13 @@ def load_sweep(
     speed_rad_s: float | None = None,
     n_modes: int = 12,
     progress: Callable[[int, int], None] | None = None,
+    force_model: ForceModel | None = None,
 ) -> LoadSweep:
-    """Continuation in the static load with linearization and coupled modes at each point."""
+    """Continuation in the static load with linearization and coupled modes at each point,
+    on any collar-force model (default the Reynolds solver)."""
     loads = np.sort(np.asarray(loads_n, float))
     ctx = hinged_context(machine)
+    fm = force_model if force_model is not None else ReynoldsForceModel(machine.thrust)
     timings = {"equilibrium": 0.0, "linearization": 0.0, "modes": 0.0, "unbalance": 0.0}
     pts: list[LoadPoint | None] = [None] * loads.size
     done = 0
@@ -168,9 +177,10 @@ def load_sweep(
                 tangent=tangent,
                 guess=guess,
                 context=ctx,
+                force_model=fm,
             )
             t1 = time.perf_counter()
-            lin = bearing_linearization(machine, eq, speed_rad_s)
+            lin = bearing_linearization(machine, eq, speed_rad_s, fm)
             sys = coupled_system(machine, lin, speed_rad_s, ctx.structure)
             t2 = time.perf_counter()
             modes = modal_analysis(sys, n_modes=n_cand)

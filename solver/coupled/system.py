@@ -13,8 +13,10 @@ import numpy as np
 from solver.coupled.equilibrium import CoupledEquilibrium
 from solver.coupled.machine import Machine
 from solver.fe.assembly import LinearSystem, Structure, linear_system
+from solver.forces.base import ForceModel, fd_jacobian, fd_steps
+from solver.forces.reynolds import ReynoldsForceModel
 from solver.status import SolverError, Status
-from solver.thrust import Linearization, linearize
+from solver.thrust import Linearization
 
 
 def thrust_matrices(
@@ -31,19 +33,35 @@ def thrust_matrices(
 
 
 def bearing_linearization(
-    machine: Machine, eq: CoupledEquilibrium, speed_rad_s: float | None = None
+    machine: Machine,
+    eq: CoupledEquilibrium,
+    speed_rad_s: float | None = None,
+    force_model: ForceModel | None = None,
 ) -> Linearization:
-    """3 x 3 K and C of the film at the equilibrium (central differences, solver.thrust)."""
+    """3 x 3 K and C of the film at the equilibrium over (y, θ, ψ): the model's exact
+    Jacobian where it has one, else central differences (:func:`solver.forces.fd_jacobian`,
+    the one finite-difference mechanism; the Reynolds pads re-equilibrate at every state)."""
     omega = machine.rotor.speed_rad_s if speed_rad_s is None else speed_rad_s
-    lin = linearize(
-        machine.thrust, eq.y_m, omega, eq.theta_rad, eq.psi_rad, beta0=eq.bearing.tilt_rad
-    )
-    if lin.failed:
+    fm = force_model if force_model is not None else ReynoldsForceModel(machine.thrust)
+    q = np.concatenate([eq.collar_state, np.zeros(3)])
+    base = fm.evaluate(q, omega)
+    n_eval, n_sol = 1, int(base.counters.get("reynolds_solves", 0))
+    if getattr(fm, "analytic_jacobian", False):
+        fb = fm.evaluate(q, omega, jacobian=True)
+        J, failed = fb.jacobian[0], not fb.ok[0]
+        n_eval += 1
+    else:
+        Jb, codes, n = fd_jacobian(fm, q, omega, fd_steps(machine.thrust.collar_outer_radius_m))
+        J, failed = Jb[0], bool(codes[0] != 0)
+        n_eval += n
+    if failed or not base.ok[0]:
         raise SolverError(
-            f"thrust film failed while linearizing at {eq.load_n / 1e3:.1f} kN",
+            f"thrust film ({fm.name}) failed while linearizing at {eq.load_n / 1e3:.1f} kN",
             Status.FILM_FAILURE,
         )
-    return lin
+    return Linearization(
+        eq.collar_state, base.forces[0], -J[:, :3], -J[:, 3:], False, n_eval, n_sol
+    )
 
 
 def coupled_system(

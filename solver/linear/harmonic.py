@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver._blas import single_threaded
 from solver.fe.assembly import LinearSystem, assemble_structure, linear_system
 from solver.model.rotor import RotorModel, Unbalance
 
@@ -108,6 +109,7 @@ def steady_response(Z: np.ndarray, F: np.ndarray) -> np.ndarray:
     return X[0] if single else X
 
 
+@single_threaded
 def unbalance_response(
     model: RotorModel,
     speeds_rad_s: np.ndarray,
@@ -165,6 +167,7 @@ class FRFResult:
         return np.unwrap(np.angle(self.H[:, j]))
 
 
+@single_threaded
 def frf(
     sys: LinearSystem, input_dof: int, output_dofs: list[int] | int, frequency_hz: np.ndarray
 ) -> FRFResult:
