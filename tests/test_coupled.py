@@ -193,7 +193,6 @@ def test_continuation_is_path_independent(machine, ctx):
         assert e.theta_rad == pytest.approx(direct.theta_rad, abs=1e-11)
 
 
-@pytest.mark.slow  # a 5-load coupled sweep
 def test_load_sweep_tracks_modes_and_axial_frequency(machine):
     loads = np.array([-200e3, -100e3, -20e3, 0.0, 50e3])
     sw = load_sweep(machine, loads)

@@ -13,6 +13,11 @@ from solver.fe.static import static_deflection
 from solver.linear.modal import modal_analysis
 
 E, G, RHO = STEEL["E"], STEEL["G"], STEEL["rho"]
+NU = 0.3  # STEEL: G = E / 2.6 = E / (2 (1 + ν))
+# Shear coefficient of a solid circular section, the one the element implements: Cowper
+# (1966), J. Appl. Mech. 33, Table 1, κ = 6(1 + ν)/(7 + 6ν); ν = 0.3: 7.8/8.8. (Hutchinson
+# 2001, J. Appl. Mech. 68, gives 6(1 + ν)²/(7 + 12ν + 4ν²) = 0.9252 instead.)
+KAPPA_SOLID = 0.8863636363636364
 
 
 def section(d):
@@ -26,6 +31,16 @@ def distinct(freqs, tol=1e-4):
         if not out or f > out[-1] * (1 + tol):
             out.append(f)
     return np.array(out)
+
+
+def test_shear_coefficient_is_cowpers():
+    """Cowper (1966) Table 1 at ν = 0.3: solid circle 6(1+ν)/(7+6ν) = 7.8/8.8; thin-walled
+    tube (id → od) 2(1+ν)/(4+3ν) = 2.6/4.9; hollow circle, m = id/od = 0.5:
+    6(1+ν)(1+m²)²/((7+6ν)(1+m²)² + (20+12ν)m²) = 12.1875/19.65."""
+    assert E / (2 * G) - 1 == pytest.approx(NU, rel=1e-12)
+    assert shear_coefficient(1.0, 0.0, NU) == pytest.approx(KAPPA_SOLID, rel=1e-14)
+    assert shear_coefficient(1.0, 1.0, NU) == pytest.approx(2.6 / 4.9, rel=1e-14)
+    assert shear_coefficient(0.2, 0.1, NU) == pytest.approx(12.1875 / 19.65, rel=1e-14)
 
 
 def test_pinned_slender_beam_matches_euler_bernoulli(make_model):
@@ -43,7 +58,7 @@ def timoshenko_pinned(n, L, d):
     EI k⁴ − ρA ω² − ρI (1 + E/(κG)) k² ω² + ρ² I ω⁴ / (κG) = 0 with k = nπ/L.
     """
     A, I = section(d)
-    kap = shear_coefficient(d, 0.0, E / (2 * G) - 1)
+    kap = KAPPA_SOLID
     k = n * np.pi / L
     a = RHO**2 * I / (kap * G)
     b = -(RHO * A + RHO * I * (1 + E / (kap * G)) * k**2)
@@ -96,8 +111,7 @@ def test_static_self_weight_of_pinned_beam(make_model):
     r = static_deflection(m)
     A, I = section(d)
     q = RHO * A * 9.81
-    kap = shear_coefficient(d, 0.0, E / (2 * G) - 1)
-    exact = 5 * q * L**4 / (384 * E * I) + q * L**2 / (8 * kap * G * A)
+    exact = 5 * q * L**4 / (384 * E * I) + q * L**2 / (8 * KAPPA_SOLID * G * A)
     assert r.w_m[n // 2] == pytest.approx(-exact, rel=1e-6)
     np.testing.assert_allclose(r.reactions_n[:, 1], [q * L / 2, q * L / 2], rtol=1e-9)
     # end slope of a simply supported beam under uniform load: q L³ / (24 E I)

@@ -126,12 +126,38 @@ def test_mac_properties_and_tracking():
 
 
 def test_speed_outside_bearing_table_is_an_error():
-    m = load_rotor(ASSETS / "examples" / "two_disk")
-    with pytest.raises(ValueError, match="outside its coefficient table"):
+    m = load_rotor(ASSETS / "examples" / "two_disk")  # bearing tables 0 .. 6000 rpm
+    # the message names the bearing, the speed asked for and the table's range
+    msg = (
+        r"journal bearing left: speed 7000\.0 rpm is outside its coefficient table "
+        r"\(0\.0 \.\. 6000\.0 rpm\)"
+    )
+    with pytest.raises(ValueError, match=msg):
         linear_system(m, 7000 * np.pi / 30)
-    # a model edited in Python: still validated at use
-    m2 = replace(m, speed_rad_s=100.0)
-    assert linear_system(m2).speed_rad_s == 100.0
+    # a model edited in Python (bypassing the loader's check) is still validated at use
+    m2 = replace(m, speed_rad_s=7000 * np.pi / 30)
+    with pytest.raises(ValueError, match=msg):
+        linear_system(m2)
+
+
+def test_bearing_coefficients_interpolate_linearly_between_table_speeds(make_model):
+    """k_xx given as 1e6 N/m at 0 rpm and 3e6 N/m at 2000 rpm is 2e6 N/m at 1000 rpm."""
+    table = """
+[[journal_bearings]]
+name = "A"
+node = 0
+speed_rpm = [0.0, 2000.0]
+kxx_n_m = [1.0e6, 3.0e6]
+kzz_n_m = 5.0e6
+cxx_n_s_m = [10.0, 30.0]
+czz_n_s_m = 0.0
+"""
+    m = make_model(beam_toml(4, 1.0, 0.05, bearings="free", speed_rpm=1000.0, extra=table))
+    free = linear_system(make_model(beam_toml(4, 1.0, 0.05, bearings="free")), 0.0)
+    s = linear_system(m)  # the model's 1000 rpm
+    assert s.K[0, 0] - free.K[0, 0] == pytest.approx(2.0e6, rel=1e-12)
+    assert s.K[1, 1] - free.K[1, 1] == pytest.approx(5.0e6, rel=1e-12)
+    assert s.C[0, 0] - free.C[0, 0] == pytest.approx(20.0, rel=1e-12)  # no G, D on u@0 alone
 
 
 def test_arnoldi_subset_equals_dense_eigendecomposition():
