@@ -33,6 +33,10 @@ from solver.linear.modal import ModalResult, classify_direction, modal_analysis
 from solver.thrust import Linearization
 
 EXTRA_CANDIDATES = 6  # modes computed beyond n_modes so MAC tracks can cross
+# Along the load axis the axial mode sweeps through the lateral ones (13 -> 56 Hz) and its
+# shape changes more between load steps than a mode's between Campbell speeds: e.g. MAC 0.40
+# from +25 to +50 kN on the shipped model. A track continues down to this MAC.
+SWEEP_MAC_MIN = 0.3
 
 
 @dataclass(frozen=True)
@@ -195,7 +199,7 @@ def load_sweep(
                 progress(done, loads.size)
     points = tuple(p for p in pts if p is not None)
     t0 = time.perf_counter()
-    idx, macs = track([p.modes.shapes for p in points], n_modes)
+    idx, macs = track([p.modes.shapes for p in points], n_modes, mac_min=SWEEP_MAC_MIN)
     take = lambda f: take_tracked([f(p) for p in points], idx)  # noqa: E731
     ub = [_unbalance_collar(machine, p.system) for p in points]
     timings["unbalance"] = time.perf_counter() - t0
