@@ -49,3 +49,30 @@ def plot_dir(args: argparse.Namespace) -> Path | None:
         return None
     args.plot.mkdir(parents=True, exist_ok=True)
     return args.plot
+
+
+def add_force_model_arg(p: argparse.ArgumentParser) -> None:
+    """``--force-model NAME`` (and ``--linear-load-kn`` for the linear model)."""
+    from solver.forces import FORCE_MODELS
+
+    p.add_argument(
+        "--force-model",
+        choices=FORCE_MODELS,
+        default="reynolds",
+        help="thrust-film force model (default reynolds: the Reynolds solver itself)",
+    )
+    p.add_argument(
+        "--linear-load-kn",
+        type=float,
+        default=None,
+        help="static load at whose bearing equilibrium the 'linear' model is linearized "
+        "(default: the analysed load, else 0)",
+    )
+
+
+def force_model_from_args(args, spec, speed_rad_s: float, load_n: float | None = None):
+    """The force model the options ask for (solver.forces.make_force_model)."""
+    from solver.forces import make_force_model
+
+    lin_load = args.linear_load_kn * 1e3 if args.linear_load_kn is not None else (load_n or 0.0)
+    return make_force_model(args.force_model, spec, speed_rad_s=speed_rad_s, load_n=lin_load)

@@ -11,9 +11,11 @@ import numpy as np
 from tqdm import tqdm
 
 from solver.cli.common import (
+    add_force_model_arg,
     add_model_arg,
     add_output_args,
     emit_json,
+    force_model_from_args,
     format_table,
     model_path,
     plot_dir,
@@ -36,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--collar-node", type=int, default=None, help="thrust collar node (default: model's)"
     )
     p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    add_force_model_arg(p)
     p.set_defaults(func=cmd_equilibrium)
 
     p = sub.add_parser(
@@ -51,6 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--collar-node", type=int, default=None, help="thrust collar node (default: model's)"
     )
     p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    add_force_model_arg(p)
     p.set_defaults(func=cmd_load_sweep)
 
 
@@ -69,7 +73,9 @@ def cmd_equilibrium(args) -> int:
 
     m = _machine(args)
     ctx = hinged_context(m)
-    eq = coupled_equilibrium(m, args.load_kn * 1e3, speed_rad_s=_speed(args, m), context=ctx)
+    speed = _speed(args, m)
+    fm = force_model_from_args(args, m.thrust, speed, args.load_kn * 1e3)
+    eq = coupled_equilibrium(m, args.load_kn * 1e3, speed_rad_s=speed, context=ctx, force_model=fm)
     a, b = ctx.collar_dofs
     free_rot = ctx.q0[[a, b]]
     if (d := plot_dir(args)) is not None:
@@ -140,6 +146,7 @@ def cmd_load_sweep(args) -> int:
             speed_rad_s=_speed(args, m),
             n_modes=args.n_modes,
             progress=lambda i, n: bar.update(1),
+            force_model=force_model_from_args(args, m.thrust, _speed(args, m)),
         )
     if (d := plot_dir(args)) is not None:
         from solver.plots.coupled import plot_load_sweep

@@ -9,9 +9,11 @@ import numpy as np
 from tqdm import tqdm
 
 from solver.cli.common import (
+    add_force_model_arg,
     add_model_arg,
     add_output_args,
     emit_json,
+    force_model_from_args,
     format_table,
     model_path,
     plot_dir,
@@ -125,6 +127,7 @@ def _add_coupled_args(p: argparse.ArgumentParser) -> None:
         default=None,
         help="move the thrust collar to another node (reference alternative: 18)",
     )
+    add_force_model_arg(p)
 
 
 def _operating_point(args, model, speed, **kw):
@@ -132,6 +135,8 @@ def _operating_point(args, model, speed, **kw):
     from solver.operating import operating_point
 
     if args.load_kn is None:
+        if args.force_model != "reynolds":
+            raise ValueError("--force-model needs --load-kn (it only matters with the thrust film)")
         if args.collar_node is not None:
             raise ValueError(
                 "--collar-node needs --load-kn (it only matters with the thrust bearing)"
@@ -140,7 +145,9 @@ def _operating_point(args, model, speed, **kw):
     from solver.coupled import load_machine
 
     machine = load_machine(model_path(args), collar_node=args.collar_node)
-    return operating_point(machine.rotor, machine, args.load_kn * 1e3, speed, **kw)
+    s = machine.rotor.speed_rad_s if speed is None else speed
+    fm = force_model_from_args(args, machine.thrust, s, args.load_kn * 1e3)
+    return operating_point(machine.rotor, machine, args.load_kn * 1e3, speed, force_model=fm, **kw)
 
 
 def args_n_modes(args) -> int:

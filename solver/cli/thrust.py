@@ -12,9 +12,11 @@ from pathlib import Path
 import numpy as np
 
 from solver.cli.common import (
+    add_force_model_arg,
     add_model_arg,
     add_output_args,
     emit_json,
+    force_model_from_args,
     format_table,
     model_path,
     plot_dir,
@@ -122,6 +124,16 @@ def register(sub) -> None:
     p.add_argument("--ydot", type=float, default=0.0, help="axial velocity, m/s")
     p.add_argument("--thetadot", type=float, default=0.0, help="tilt rate about x, rad/s")
     p.add_argument("--psidot", type=float, default=0.0, help="tilt rate about z, rad/s")
+    p.add_argument(
+        "--states",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="evaluate many states: .npy (N, 6) or .csv with header "
+        "y,theta,psi,ydot,thetadot,psidot (SI); --json gives {states: [{fy_n, mx_nm, mz_nm, "
+        "status}], seconds}",
+    )
+    add_force_model_arg(p)
     _common(p)
     p.set_defaults(func=cmd_thrust)
 
@@ -144,11 +156,51 @@ def register(sub) -> None:
     k.set_defaults(func=cmd_calibration)
 
 
+def cmd_states(args, spec, omega) -> int:
+    """``ssv thrust --states FILE``: many states through one force model."""
+    import time
+
+    from solver.forces.states import read_states
+
+    q = read_states(args.states)
+    fm = force_model_from_args(args, spec, omega)
+    t0 = time.perf_counter()
+    fb = fm.evaluate(q, omega)
+    seconds = time.perf_counter() - t0
+    if args.json:
+        emit_json(
+            {
+                "force_model": fm.name,
+                "speed_rad_s": omega,
+                "states": [
+                    {"fy_n": f[0], "mx_nm": f[1], "mz_nm": f[2], "status": st}
+                    for f, st in zip(fb.forces, fb.status, strict=True)
+                ],
+                "seconds": seconds,
+            }
+        )
+    else:
+        n_ok = int(fb.ok.sum())
+        print(f"{len(fb)} states from {args.states} with the {fm.name} force model at "
+              f"{omega / RPM:.0f} rpm: {n_ok} ok, {len(fb) - n_ok} flagged, {seconds:.3f} s "
+              f"({seconds / max(len(fb), 1) * 1e6:.1f} µs/state)")  # fmt: skip
+        rows = [[i, f[0] / 1e3, f[1], f[2], st] for i, (f, st)
+                in enumerate(zip(fb.forces[:20], fb.status[:20], strict=True))]  # fmt: skip
+        print(format_table(["#", "F_y kN", "M_x N m", "M_z N m", "status"], rows, ".5g"))
+        if len(fb) > 20:
+            print(f"  ... {len(fb) - 20} more (use --json)")
+    return 0
+
+
 def cmd_thrust(args) -> int:
     from solver.thrust import evaluate
 
     spec, omega = _spec(args)
+    if args.states is not None:
+        return cmd_states(args, spec, omega)
     state = [args.y_um * 1e-6, args.theta, args.psi, args.ydot, args.thetadot, args.psidot]
+    if args.force_model != "reynolds":
+        return _thrust_surrogate(args, spec, omega, state)
     want_plot = args.plot is not None
     r = evaluate(spec, state, omega, fields=want_plot)
     pads = [
@@ -224,6 +276,32 @@ def cmd_thrust(args) -> int:
     for f in files:
         print(f"  wrote {f}")
     return 1 if not np.isfinite(r.fy_n) else 0
+
+
+def _thrust_surrogate(args, spec, omega, state) -> int:
+    """One state through a force model other than Reynolds: the same JSON keys (no pads)."""
+    fm = force_model_from_args(args, spec, omega)
+    fb = fm.evaluate(np.asarray(state, float), omega)
+    f, st, msg = fb.forces[0], fb.status[0], fb.messages[0]
+    hmin = None if fb.min_film_m is None else fb.min_film_m[0]
+    if args.json:
+        emit_json(
+            {
+                "fy_n": f[0], "mx_nm": f[1], "mz_nm": f[2], "failed": not fb.ok[0],
+                "status": st, "message": msg, "min_film_m": hmin,
+                "state": dict(zip(("y_m", "theta_rad", "psi_rad", "ydot_m_s", "thetadot_rad_s",
+                                   "psidot_rad_s"), state, strict=True)),
+                "speed_rad_s": omega, "force_model": fm.name, "pads": [], "plots": [],
+            }
+        )  # fmt: skip
+        return 0 if fb.ok[0] else 1
+    print(
+        f"thrust bearing ({fm.name} force model) at y = {args.y_um:.2f} µm, "
+        f"theta = {args.theta:.3e} rad, psi = {args.psi:.3e} rad, {omega / RPM:.0f} rpm"
+    )
+    print(f"  F_y = {f[0] / 1e3:.4f} kN   M_x = {f[1]:.3f} N m   M_z = {f[2]:.3f} N m")
+    print(f"  status: {st}" + (f"  {msg}" if msg else ""))
+    return 0 if fb.ok[0] else 1
 
 
 def cmd_curve(args) -> int:
