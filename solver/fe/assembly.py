@@ -11,41 +11,29 @@ Matrices are dense: at 169 DOFs a dense LU/eig beats sparse bookkeeping.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from solver.fe.dofs import COMPONENTS, DofMap
 from solver.fe.elements import disk_matrices, shaft_element_matrices
 from solver.model.rotor import RotorModel
 
-DOF_NAMES = ("u", "w", "theta", "psi")
+DOF_NAMES = COMPONENTS  # node DOF order (solver.fe.dofs)
 
 
 def dof_index(n_nodes: int, node: int, comp: str) -> int:
     """Global index of a DOF: ``comp`` in u, w, theta, psi (or 'axial'/'y')."""
-    if comp in ("axial", "y"):
-        return 4 * n_nodes
-    try:
-        return 4 * node + DOF_NAMES.index(comp)
-    except ValueError:
-        raise ValueError(
-            f"unknown DOF component {comp!r}; expected one of u, w, theta, psi, axial"
-        ) from None
+    return DofMap(n_nodes).index(comp, node)
 
 
 def parse_dof(model: RotorModel, text: str) -> int:
     """A DOF from text: ``axial``, ``w@22``, ``u@BRG1``, ``theta@thrust``."""
-    text = text.strip()
-    if text in ("axial", "y"):
-        return 4 * model.n_nodes
-    if "@" not in text:
-        raise ValueError(f"DOF {text!r}: expected COMPONENT@NODE (e.g. w@22, u@BRG1) or 'axial'")
-    comp, node = text.split("@", 1)
-    return dof_index(model.n_nodes, model.node_of(node.strip()), comp.strip())
+    return DofMap.of(model).index(text)
 
 
 def dof_labels(n_nodes: int) -> list[str]:
-    return [f"{c}@{i}" for i in range(n_nodes) for c in DOF_NAMES] + ["axial"]
+    return DofMap(n_nodes).labels()
 
 
 @dataclass(frozen=True)
@@ -69,11 +57,16 @@ class Structure:
 
 
 @dataclass(frozen=True)
-class LinearSystem:
-    """``M q̈ + C q̇ + K q = f`` at one speed, all (n_dof x n_dof), SI.
+class RotorOperator:
+    """The machine at one speed, built once: ``M q̈ + C q̇ + K q = f`` (issue 11, item 1).
 
-    Later components (the thrust bearing) add terms with :meth:`add`, which returns a
-    new system (the original is never modified).
+    ``M``, ``C``, ``K`` (n x n) act on the operator's coordinates: the physical DOFs
+    (``basis`` None) or reduced coordinates q with physical DOFs ``x = basis @ q`` (a
+    Craig–Bampton model is the same kind of object, so every linear analysis also runs on
+    it). ``G`` is the gyroscopic matrix per unit speed (``C`` already holds ``Ω G``),
+    ``dofs`` the physical DOF map, ``M_phys`` the physical mass matrix used to post-process
+    expanded shapes (kinetic-energy shares). Later components (the thrust film) add terms
+    with :meth:`add`, which returns a new operator (the original is never modified).
     """
 
     M: np.ndarray
@@ -81,17 +74,58 @@ class LinearSystem:
     K: np.ndarray
     speed_rad_s: float
     n_nodes: int
+    G: np.ndarray | None = field(default=None, repr=False)
+    basis: np.ndarray | None = field(default=None, repr=False)
+    M_phys: np.ndarray | None = field(default=None, repr=False)
+    dofs: DofMap | None = field(default=None, repr=False)
+    name: str = "full"
 
     @property
     def n_dof(self) -> int:
+        """Number of the operator's coordinates (physical DOFs for a full model)."""
         return self.M.shape[0]
 
-    def add(self, K: np.ndarray | None = None, C: np.ndarray | None = None) -> LinearSystem:
+    @property
+    def n_physical(self) -> int:
+        return 4 * self.n_nodes + 1
+
+    @property
+    def reduced(self) -> bool:
+        return self.basis is not None
+
+    @property
+    def mass_physical(self) -> np.ndarray:
+        return self.M if self.M_phys is None else self.M_phys
+
+    def add(self, K: np.ndarray | None = None, C: np.ndarray | None = None) -> RotorOperator:
         return replace(
             self,
             K=self.K if K is None else self.K + K,
             C=self.C if C is None else self.C + C,
         )
+
+    def expand(self, q: np.ndarray) -> np.ndarray:
+        """Physical DOFs from the operator's coordinates: ``(..., n) -> (..., n_physical)``."""
+        q = np.asarray(q)
+        return q if self.basis is None else q @ self.basis.T
+
+    def project(self, f: np.ndarray) -> np.ndarray:
+        """Generalized forces ``Hᵀ f`` of nodal forces: ``(..., n_physical) -> (..., n)``."""
+        f = np.asarray(f)
+        return f if self.basis is None else f @ self.basis
+
+    def rows(self, indices) -> np.ndarray:
+        """The map ``(k, n)`` from coordinates to the physical DOFs ``indices`` (e.g. the
+        collar's (y, θ, ψ) or a journal's (u, w))."""
+        idx = np.asarray(indices, int)
+        if self.basis is None:
+            out = np.zeros((idx.size, self.n_dof))
+            out[np.arange(idx.size), idx] = 1.0
+            return out
+        return self.basis[idx]
+
+
+LinearSystem = RotorOperator  # the name used by the linear analyses (same object)
 
 
 def _scatter_indices(n_el: int) -> np.ndarray:
@@ -154,13 +188,14 @@ def bearing_matrices(model: RotorModel, speed_rad_s: float) -> tuple[np.ndarray,
 def linear_system(
     model: RotorModel, speed_rad_s: float | None = None, structure: Structure | None = None
 ) -> LinearSystem:
-    """The thrust-free linear system at a speed (default: the model's operating speed)."""
+    """The thrust-free rotor operator at a speed (default: the model's operating speed)."""
     st = structure if structure is not None else assemble_structure(model)
     speed = model.speed_rad_s if speed_rad_s is None else float(speed_rad_s)
     Kb, Cb = bearing_matrices(model, speed)
-    return LinearSystem(
-        M=st.M, C=st.D + Cb + speed * st.G, K=st.K + Kb, speed_rad_s=speed, n_nodes=st.n_nodes
-    )
+    return RotorOperator(
+        M=st.M, C=st.D + Cb + speed * st.G, K=st.K + Kb, speed_rad_s=speed, n_nodes=st.n_nodes,
+        G=st.G, dofs=DofMap.of(model),
+    )  # fmt: skip
 
 
 def gravity_vector(model: RotorModel, structure: Structure | None = None) -> np.ndarray:

@@ -171,15 +171,19 @@ class FRFResult:
 def frf(
     sys: LinearSystem, input_dof: int, output_dofs: list[int] | int, frequency_hz: np.ndarray
 ) -> FRFResult:
-    """Receptance FRF of a linear system at fixed speed: unit harmonic force at ``input_dof``."""
+    """Receptance FRF of a rotor operator at fixed speed: unit harmonic force at the physical
+    DOF ``input_dof``, responses at physical ``output_dofs`` (reduced operators project the
+    force with Hᵀ and expand the response with H)."""
     outs = (output_dofs,) if isinstance(output_dofs, (int, np.integer)) else tuple(output_dofs)
     f = np.asarray(frequency_hz, float)
     n = sys.n_dof
     H = np.empty((f.size, len(outs)), dtype=complex)
-    e = np.zeros(n, dtype=complex)
+    e = np.zeros(sys.n_physical if sys.reduced else n, dtype=complex)
     e[input_dof] = 1.0
+    e = sys.project(e)
+    rows = sys.rows(list(outs))
     for start in range(0, f.size, BATCH):
         w = 2 * np.pi * f[start : start + BATCH]
         X = steady_response(dynamic_stiffness(sys, w), np.broadcast_to(e, (w.size, n)))
-        H[start : start + w.size] = X[:, list(outs)]
+        H[start : start + w.size] = X @ rows.T
     return FRFResult(f, H, int(input_dof), outs, sys.speed_rad_s)

@@ -175,8 +175,9 @@ def modal_analysis(
     lam_sel, vecs, n_over, n_rig, n_filt = found
     X = np.zeros((lam_sel.size, n), dtype=complex)
     X[:, idx] = vecs
+    X = sys.expand(X)  # physical DOFs (reduced operators: x = H q)
     shapes = normalize_max(X, sys.n_nodes)
-    share = energy_shares(shapes, sys.M, sys.n_nodes)
+    share = energy_shares(shapes, sys.mass_physical, sys.n_nodes)
     fwd, bwd = whirl_shares(shapes, sys.n_nodes)
     message = "shift-invert Arnoldi subset, proven complete" if method == "arnoldi" else (
         "dense eig of the state matrix" + (f" ({why})" if why else ""))  # fmt: skip
