@@ -146,3 +146,20 @@ def test_cli_states_file(tmp_path):
         capture_output=True, text=True,
     )  # fmt: skip
     assert out.returncode == 2 and "bad.csv: header" in out.stderr
+
+
+def test_static_curve_on_the_protocol_matches_the_thrust_solver(machine):
+    """The model-agnostic S-curve (bracketed root on any model, frequency from its Jacobian)
+    against the bearing module's own equilibrium and central-difference K, C."""
+    from solver.forces.report import static_curve
+    from solver.thrust import static_equilibrium
+    from solver.thrust.equilibrium import axial_frequency
+
+    spec = machine.thrust
+    c = static_curve(ReynoldsForceModel(spec), spec, SPEED, [-150e3, 20e3], 48_758.0, 1e-4)
+    for k, load in enumerate((-150e3, 20e3)):
+        e = static_equilibrium(spec, load, SPEED, 1e-4, 0.0)
+        assert c.y_m[k] == pytest.approx(e.y_m, abs=2e-10)
+        lin = linearize(spec, e.y_m, SPEED, 1e-4, 0.0)
+        f = axial_frequency(lin.k_yy, lin.c_yy, 48_758.0)[0]
+        assert c.axial_frequency_hz[k] == pytest.approx(f, rel=2e-3)
