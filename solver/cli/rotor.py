@@ -294,6 +294,8 @@ def cmd_modes(args) -> int:
 
 def _roots_line(modes, args) -> str:
     """What the filters removed and which eigen-solver path ran (issue 9: nothing silent)."""
+    from solver.linear.modal import H_APERIODIC
+
     limits = [f"first {args.n_modes}"] if args.n_modes else []
     if args.fmax_hz is not None:
         limits.append(f"f <= {args.fmax_hz:g} Hz")
@@ -303,7 +305,8 @@ def _roots_line(modes, args) -> str:
     if args.h_max is not None:
         text += f"; --h-max removed {modes.n_filtered} oscillating root(s)"
     text += (
-        f"; not listed: {modes.n_overdamped} overdamped/aperiodic root(s) (real, or h >= 0.99), "
+        f"; not listed: {modes.n_overdamped} overdamped/aperiodic root(s) "
+        f"(real, or h >= {H_APERIODIC}), "
         f"{modes.n_rigid} rigid-body root(s); solver: {modes.method}"
     )
     return text

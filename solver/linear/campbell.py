@@ -12,7 +12,7 @@ from solver.linear.mac import take_tracked, track
 from solver.linear.modal import classify_direction, modal_analysis
 from solver.model.rotor import RotorModel
 
-EXTRA_CANDIDATES = 6  # modes computed beyond n_modes so tracks can swap across crossings
+EXTRA_CANDIDATES = 2  # modes computed beyond n_modes so tracks can continue across crossings
 
 
 @dataclass(frozen=True)

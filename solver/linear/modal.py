@@ -4,7 +4,7 @@ State space ``z = [q̇; q]``, ``ż = A z`` with ``A = [[−M⁻¹C, −M⁻¹K],
 ``λ = −h|λ| ± i ω_d``: damped frequency ``Im λ / 2π``, non-dimensional damping
 ``h = −Re λ / |λ|`` (Lalanne & Ferraris §3.3). One mode per conjugate pair (Im λ > 0):
 every oscillating root is listed by default; overdamped roots (real, or aperiodic:
-``h ≥ H_APERIODIC = 0.99``, whose amplitude falls by more than e^-44 within one period, so
+``h ≥ H_APERIODIC = 0.95``, whose amplitude falls by more than e^-19 (5e-9) within one period, so
 no oscillation can be observed — e.g. the journal-damper roots λ ≈ −7·10⁴ ± 11i s⁻¹ of the
 W501D at speed, h = 1 − 10⁻⁸) are counted, rigid-body roots (|λ| below ``RIGID_TOL``)
 counted and dropped. Explicit filters
@@ -45,10 +45,11 @@ DIRECTION_SHARE = 0.6  # lateral energy share above which a mode is "horizontal"
 AXIAL_SHARE = 0.5  # kinetic-energy share of the axial DOF above which a mode is "axial"
 WHIRL_PLANAR = 0.1  # F + B below this: orbits flatter than ~1:20 (minor/major), "planar"
 WHIRL_MIXED = 0.25  # smaller whirl share above this fraction of F + B: "mixed"
-H_APERIODIC = 0.99  # h at and above which a complex pair is aperiodic (decays e^-44 per period)
+H_APERIODIC = 0.95  # h at and above which a complex pair is aperiodic (decays e^-19 per period)
 ARNOLDI_SHIFT = -1.0  # rad/s: shift-invert point (off 0 so free-free rotors factor too)
 ARNOLDI_TOL = 1e-13  # relative accuracy of the Arnoldi Ritz values
 ARNOLDI_MAX_FRACTION = 0.4  # beyond this share of all roots, a dense eig is cheaper
+ARNOLDI_K_PER_MODE = 3  # Ritz values per wanted mode (+16): the radius then covers h < H_APERIODIC
 
 
 @dataclass(frozen=True)
@@ -248,7 +249,7 @@ def _arnoldi_subset(M, C, K, n_modes, fmax_hz, h_max, counters):
 
     op = LinearOperator((2 * n, 2 * n), matvec=matvec, dtype=float)
     want = n_modes if n_modes is not None else 8
-    k = min(2 * want + 24, 2 * n - 2)
+    k = min(ARNOLDI_K_PER_MODE * want + 16, 2 * n - 2)
     if k >= ARNOLDI_MAX_FRACTION * 2 * n:
         return None, "the subset is too large a share of the roots for Arnoldi"
     h_bound = H_APERIODIC if h_max is None else min(h_max, H_APERIODIC)
