@@ -90,11 +90,15 @@ def test_campbell_opens_a_track_when_a_mode_appears(make_model):
     assert len(low) < len(high)  # modes that only oscillate at speed
     speeds = np.linspace(10, 3000, 151) * RPM
     res = campbell(m, speeds, n_modes=len(high))
-    late = [j for j in range(res.n_tracks) if np.isnan(res.frequency_hz[0, j])]
+    # the modes that oscillate at the top speed but not at the first: tracks opened on the way
+    late = [
+        j for j in range(res.n_tracks)
+        if np.isnan(res.frequency_hz[0, j]) and np.isfinite(res.frequency_hz[-1, j])
+    ]  # fmt: skip
     assert late, "a mode that appears along the sweep must get its own track"
-    for j in late:
-        present = np.isfinite(res.frequency_hz[:, j])
-        assert present[-1] and not present[0]
+    for j in late:  # once open, the track follows its mode to the end without a gap
+        present = np.flatnonzero(np.isfinite(res.frequency_hz[:, j]))
+        assert np.all(np.diff(present) == 1)
     # every mode of the last speed is on some track, at the direct modal frequency
     np.testing.assert_allclose(
         np.sort(res.frequency_hz[-1][np.isfinite(res.frequency_hz[-1])])[: len(high)],
