@@ -14,6 +14,7 @@ import scipy.linalg as sla
 
 from solver.fe.assembly import Structure, assemble_structure, gravity_vector
 from solver.model.rotor import RotorModel
+from solver.status import Status
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ class StaticResult:
     bearing_nodes: tuple[int, ...]
     reactions_n: np.ndarray
     weight_n: float
-    status: str = "ok"
+    status: Status = Status.OK
     message: str = ""
 
 
