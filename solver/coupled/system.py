@@ -69,8 +69,20 @@ def coupled_system(
     lin: Linearization,
     speed_rad_s: float | None = None,
     structure: Structure | None = None,
+    operator: LinearSystem | None = None,
 ) -> LinearSystem:
-    """Rotor linear system at a speed with the thrust bearing's K and C added."""
+    """Rotor linear system at a speed with the thrust bearing's K and C added.
+
+    ``operator``: a thrust-free operator to add the film to instead of assembling one, e.g.
+    a Craig–Bampton reduction (:mod:`solver.reduction`); the film enters through the collar
+    rows ``R = operator.rows(machine.thrust_dofs)`` as ``Rᵀ K R`` and ``Rᵀ C R``."""
+    if operator is not None:
+        if speed_rad_s is not None and speed_rad_s != operator.speed_rad_s:
+            raise ValueError(
+                f"speed {speed_rad_s} rad/s differs from the operator's {operator.speed_rad_s}"
+            )
+        R = operator.rows(machine.thrust_dofs)
+        return operator.add(K=R.T @ lin.K @ R, C=R.T @ lin.C @ R)
     sys = linear_system(machine.rotor, speed_rad_s, structure)
     K, C = thrust_matrices(machine, lin.K, lin.C)
     return sys.add(K=K, C=C)
