@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from solver.calibration import REFERENCE_COLLAR_ROTATION_RAD, calibration_table
+from solver.calibration import calibration_table
 from solver.fe.assembly import assemble_structure
 from solver.fe.checks import element_length_check
 from solver.fe.static import static_deflection
@@ -77,5 +79,27 @@ def test_calibration_against_reference(model):
         (r.ref.number, r.frequency_hz, r.error, r.direction, r.region) for r in res.rows if not r.ok
     ]
     assert not bad, bad
-    rot = res.collar_rotation_rad[22]
-    assert rot == pytest.approx(REFERENCE_COLLAR_ROTATION_RAD[22], rel=0.10)
+    assert res.collar.node == model.collar_node == 22
+    assert res.collar.model_rad == pytest.approx(1.06e-4, rel=0.10)  # SPEC §1, gravity
+    assert res.ok
+
+
+#: SPEC §1: non-dimensional damping h of the reference's thrust-free modes 1–8 at 3600 rpm.
+REFERENCE_H = {1: 0.03, 2: 0.04, 3: 0.05, 4: 0.06, 5: 0.13, 6: 0.16, 7: 0.27, 8: 0.06}
+
+
+def test_modal_damping_against_reference(model):
+    """Issue 9: h of each shape-matched mode 1–8 within ±0.03 of the reference."""
+    h = {r.ref.number: r.h for r in calibration_table(model).rows}
+    miss = {n: (round(h[n], 3), ref) for n, ref in REFERENCE_H.items() if abs(h[n] - ref) > 0.03}
+    assert not miss, miss
+
+
+def test_collar_rotation_is_read_at_the_model_collar_node(model):
+    moved = calibration_table(replace(model, collar_node=18))
+    assert [(c.name, c.node) for c in moved.rotations] == [("collar", 18)]
+    assert moved.collar.model_rad == pytest.approx(
+        calibration_table(model).collar_rotation_rad[18], rel=1e-12
+    )
+    with pytest.raises(ValueError, match="thrust_collar"):
+        calibration_table(replace(model, collar_node=None))

@@ -1,42 +1,69 @@
 """Build (and re-calibrate) the representative W501D-class rotor file ``rotor.toml``.
 
 The shipped ``rotor.toml`` is *generated* by this script from the parameter set ``PARAMS``
-below, so every representative number has one documented origin:
+below, so every representative number has one documented origin. The shipped file was made
+with exactly
 
     python assets/w501d/build_model.py            # write rotor.toml from PARAMS
+
+and ``PARAMS`` are the printed output of the calibration
+
     python assets/w501d/build_model.py --fit      # least-squares calibration of PARAMS
-                                                  # against SPEC §1, prints the new PARAMS
+                                                  # against SPEC §1; prints the new PARAMS
+                                                  # (paste them below, then run without --fit)
+
+Issue 9 (modal damping) ran ``--fit`` (all PARAMS, ``--h-weight 1``, 48 iterations) from the
+previous PARAMS with four start changes that put the damping where the mode shapes need it:
+Rayleigh ``alpha`` 4 1/s, BRG3 ``c_h`` 2e5 N s/m, BRG4 ``k_h/k_v`` 0.40 and ``c_h`` 1.8e6 N s/m.
+The shipped PARAMS are a fixed point of ``--fit``: started from them it stops where it
+started (the optimum sits on the kinks of the band hinges below).
 
 Calibration (``--fit``, deterministic: trust-region least squares from the PARAMS start, no
-random numbers, finite-difference Jacobian). The fitted quantities are the continuous
-entries of ``PARAMS`` (bearing coefficients per direction, stiffness diameters, shaft
-diameters, lumped masses, element lengths of the coupling span and exciter overhang), in
-log scale, inside ``BOUNDS`` (the physical limits below). The residual (:func:`residuals`)
-compares the model's *first eleven modes in frequency order* with the eleven reference
-modes of SPEC §1 (so no extra mode may sit among them):
+random numbers, forward-difference Jacobian of step ``FD_STEP`` in log scale). The fitted
+quantities are the continuous entries of ``PARAMS`` (bearing coefficients per direction,
+Rayleigh alpha and beta, stiffness diameters, shaft diameters, lumped masses, element lengths
+of the thrust shaft, coupling span and exciter overhang), in log scale, inside ``BOUNDS``
+(the physical limits below). The residual is the one of the engine,
+:func:`solver.calibration.calibration_residuals`, on the table of
+:func:`solver.calibration.calibration_table` (each reference mode matched to a model mode by
+shape and frequency, so a heavily damped extra mode may sit among them), plus a weak pull
+towards the start values:
 
-* log frequency error scaled by the tolerance (5 % modes 1–6, 10 % modes 7–11);
+* log frequency error scaled by the tolerance (5 % modes 1–6, 10 % modes 7–11), and a steep
+  hinge beyond 80 % of the tolerance;
 * direction: horizontal/vertical kinetic-energy share beyond 0.75 (classifier: 0.6);
 * region: the reference's dominant region group ahead of every other by 0.1;
-* mode 12 above 125 Hz (no extra mode near the reference ones);
-* gravity rotation at the collar node 22 (1.06e-4 rad) and, weaker, at node 18 (1.42e-4);
-* damping h of each mode towards the reference h (weak);
-* a weak pull towards the start values.
+* damping: (h − h_ref)/0.03 times ``--h-weight``, and for modes 1–8 a steep hinge beyond
+  0.024 (80 % of the ±0.03 target);
+* gravity rotation at the model's collar node (1.06e-4 rad) and, weaker, at the alternative
+  node 18 (1.42e-4 rad).
 
-The hinge terms are smooth (squared ramps), so the problem is well posed for the
-finite-difference Jacobian. ``ssv calibration`` (Hungarian matching in
-``solver.calibration``) then prints the model-versus-reference table of the shipped file.
+Why the damping needed these levers (issue 9). The bearing share of a mode's h is
+h_b = ½ Σ_b e_b c_b ω / k_b (e_b the modal strain-energy share of bearing direction b; it
+reproduces the model's bearing damping to ~5 %). The vertical generator modes 3 (26 Hz,
+h_ref 0.05) and 8 (78 Hz, h_ref 0.06) load the same two vertical films (BRG3, BRG4) in about
+the same proportion, and viscous film damping gives h ∝ ω: at the calibrated stiffnesses
+the films give h3/h8 ≈ 0.2 whatever c_v, against the reference 0.83 (≥ 0.22 is needed for
+±0.03 on both). Rayleigh ``alpha`` (h = α/2ω) supplies the low-frequency share. Mode 1
+(generator, horizontal, h_ref 0.03) moves BRG3 horizontally, modes 6 and 7 (h_ref 0.16,
+0.27) move BRG4: the drive-end bearing has a small horizontal damping (soft pedestal in
+series with the film) and the non-drive end a large one. With the geometry fixed that
+pushes mode 6 above its band (+5.8 %), so the geometry PARAMS moved too (lighter
+gas-turbine discs, heavier retaining rings, thinner non-drive-end journal, shorter exciter
+overhang).
+
+Partial refits keep the other PARAMS fixed, e.g. the bearing damping with more weight on h
+(damping moves the damped frequencies too: check ``ssv calibration`` afterwards):
+
+    python assets/w501d/build_model.py --fit --only c_v_,chr_,rayleigh_ --h-weight 2
+
+``ssv calibration`` prints the model-versus-reference table of the shipped file.
 
 Layout (SPEC §1): 41 elements, 42 nodes, 17.52 m; left to right turbine, combustor,
 compressor, thrust collar, coupling span, generator, exciter. BRG1 node 3, thrust collar
 node 22, BRG3 node 32 fixed by SPEC; BRG2 (node 17, compressor inlet end) and BRG4 (node 40,
 generator non-drive end, exciter overhung one element beyond it) representative; all
 elements ≤ 1.0 m (SPEC §2).
-
-Partial refits keep the other PARAMS fixed, e.g. the bearing damping with more weight on h
-(damping moves the damped frequencies too: check ``ssv calibration`` afterwards):
-
-    python assets/w501d/build_model.py --fit --only c_v_,chr_ --h-weight 2
 """
 
 from __future__ import annotations
@@ -58,41 +85,44 @@ NU = 0.29
 PARAMS: dict[str, float] = {
     # journal bearings at 3600 rpm, film + pedestal in series: vertical direct stiffness
     # (N/m) and damping (N s/m), horizontal/vertical ratios (horizontal pedestal softer)
-    "k_v_BRG1": 1201000000.0,
-    "khr_BRG1": 0.17,
-    "c_v_BRG1": 2734000.0,
-    "chr_BRG1": 0.1001,
-    "k_v_BRG2": 1959000000.0,
-    "khr_BRG2": 0.1771,
-    "c_v_BRG2": 1460000.0,
-    "chr_BRG2": 0.3142,
-    "k_v_BRG3": 1189000000.0,
-    "khr_BRG3": 0.17,
-    "c_v_BRG3": 747100.0,
-    "chr_BRG3": 0.9546,
-    "k_v_BRG4": 1783000000.0,
-    "khr_BRG4": 0.4597,
-    "c_v_BRG4": 3.0000e06,
-    "chr_BRG4": 0.5451,
+    "k_v_BRG1": 949100000.0,
+    "khr_BRG1": 0.1768,
+    "c_v_BRG1": 1717000.0,
+    "chr_BRG1": 0.1015,
+    "k_v_BRG2": 1976000000.0,
+    "khr_BRG2": 0.2588,
+    "c_v_BRG2": 1653000.0,
+    "chr_BRG2": 0.4435,
+    "k_v_BRG3": 1242000000.0,
+    "khr_BRG3": 0.1708,
+    "c_v_BRG3": 504600.0,
+    "chr_BRG3": 0.4154,
+    "k_v_BRG4": 1921000000.0,
+    "khr_BRG4": 0.3928,
+    "c_v_BRG4": 2994000.0,
+    "chr_BRG4": 0.6097,
     # stiffness outer diameters of the built-up sections (m; bores as the mass sections)
-    "ds_turbine": 0.9918,
-    "ds_combustor": 0.8,
-    "ds_compressor": 0.8423,
-    "ds_generator": 0.7676,
+    "ds_turbine": 0.9993,
+    "ds_combustor": 0.7997,
+    "ds_compressor": 0.8381,
+    "ds_generator": 0.7731,
     # solid shaft diameters (m)
-    "d_coupling": 0.33,
-    "d_journal_de": 0.5077,
-    "d_journal_nde": 0.5233,
-    "d_exciter": 0.3153,
+    "d_coupling": 0.3301,
+    "d_journal_de": 0.4949,
+    "d_journal_nde": 0.4139,
+    "d_exciter": 0.3072,
     # lumped masses (kg)
-    "gt_disc_scale": 1,  # multiplies the turbine and compressor stage masses of disks()
-    "m_coupling": 300,
-    "m_ring": 392.4,
-    "m_exciter": 803.6,
+    "gt_disc_scale": 0.8463,  # multiplies the turbine and compressor stage masses of disks()
+    "m_coupling": 432.9,
+    "m_ring": 694.4,
+    "m_exciter": 800.8,
     # element lengths (m): thrust shaft (5 elements BRG2..collar), coupling span (10), exciter (2)
-    "L_thrust": 0.05,
-    "L_coupling": 0.2452,
-    "L_exciter": 0.7587,
+    "L_thrust": 0.051,
+    "L_coupling": 0.2632,
+    "L_exciter": 0.657,
+    # Rayleigh structural damping C_d = alpha M + beta K of the lateral DOFs
+    "rayleigh_alpha_1_s": 3.332,
+    "rayleigh_beta_s": 2.935e-05,
 }
 
 # physical limits of the fit
@@ -116,6 +146,11 @@ BOUNDS = {
     "L_thrust": (0.05, 0.20),
     "L_coupling": (0.20, 0.40),
     "L_exciter": (0.60, 1.00),
+    # Rayleigh structural damping of the built-up rotor (bolted disc stacks, generator
+    # windings and wedges) and the pedestal losses the bearing coefficients do not carry:
+    # alpha <= 4 % of critical at 20 Hz (alpha / 2 omega), beta <= 1 % at 100 Hz (beta omega / 2)
+    "rayleigh_alpha_1_s": (0.1, 10.0),
+    "rayleigh_beta_s": (1.0e-6, 3.0e-5),
 }
 BEARINGS = {"BRG1": 3, "BRG2": 17, "BRG3": 32, "BRG4": 40}
 SPEED_TABLE_RPM = [0.0, 600.0, 1200.0, 1800.0, 2400.0, 3000.0, 3600.0, 4200.0, 4800.0]
@@ -123,7 +158,6 @@ K_SPEED_EXP = -0.3  # k(N) = k_3600 (N/3600)^-0.3 (tilting pads: stiffness falls
 C_SPEED_EXP = -0.5  # c(N) = c_3600 (N/3600)^-0.5
 N_FLOOR_RPM = 600.0  # below this the film is not developed: coefficients held at 600 rpm
 CROSS = 0.02  # tilting-pad cross terms: k_xz = k_zx = 2 % of sqrt(k_xx k_zz)
-BETA_S = 1.6e-5  # Rayleigh beta: 0.5 % structural damping at 100 Hz
 
 # fixed representative geometry (m)
 STUB = [0.25, 0.30, 0.30]  # nodes 0-3, BRG1 journal at node 3
@@ -382,14 +416,18 @@ def make_toml(p: dict[str, float]) -> str:
     w("gravity_m_s2 = 9.81     # toward -z")
     w("")
     w("[damping]")
-    w("# Rayleigh structural damping C_d = alpha M + beta K on the lateral DOFs (representative:")
+    a, b = p["rayleigh_alpha_1_s"], p["rayleigh_beta_s"]
+
+    def zeta(f_hz):  # Rayleigh damping ratio alpha/(2 omega) + beta omega/2
+        return a / (4 * math.pi * f_hz) + b * math.pi * f_hz
+
+    w("# Rayleigh structural damping C_d = alpha M + beta K on the lateral DOFs (representative,")
     w(
-        f"# {BETA_S * 2 * math.pi * 100 / 2:.1%} at 100 Hz from beta; "
-        "alpha 0 so rigid-body motion is "
-        "undamped structurally)."
+        f"# calibrated with the bearings, --fit): {zeta(20):.1%} of critical at 20 Hz, "
+        f"{zeta(50):.1%} at 50 Hz, {zeta(100):.1%} at 100 Hz."
     )
-    w("alpha_1_s = 0.0")
-    w(f"beta_s = {BETA_S:g}")
+    w(f"alpha_1_s = {a:.4g}")
+    w(f"beta_s = {b:.4g}")
     w("")
     w("[[materials]]")
     w('name = "rotor steel"     # forged 26NiCrMoV class')
@@ -488,88 +526,80 @@ def write(p: dict[str, float], path: Path = HERE / "rotor.toml") -> Path:
 
 
 # ---------------------------------------------------------------------------- calibration
-N_FIT_MODES = 11
-F_GAP_HZ = 125.0  # mode 12 must lie above this (reference mode 11 + 10 %)
+# Forward-difference step of the fit's Jacobian, in log(parameter): 1 %. The model file
+# keeps 5 significant digits of the bearing tables, so a smaller step would be lost in the
+# rounding; a 1 % step resolves each derivative to about 0.5 %.
+FD_STEP = 1e-2
+PULL = 0.03  # weak pull of log(parameter) towards the start values (regularises flat directions)
 
 
 def _bound(key: str) -> tuple[float, float]:
     return BOUNDS[key] if key in BOUNDS else BOUNDS[key.split("_BRG")[0]]
 
 
-def residuals(model_path: Path, h_weight: float = 0.3):
-    """Smooth calibration residuals of a model file (see module docstring)."""
-    import numpy as np
+def calibration(p: dict[str, float]):
+    """SPEC §1 calibration table of a parameter set (thrust bearing absent)."""
+    import tempfile
 
-    from solver.calibration import REFERENCE_COLLAR_ROTATION_RAD, REFERENCE_MODES, node_regions
-    from solver.fe.assembly import assemble_structure, linear_system
-    from solver.fe.static import static_deflection
-    from solver.linear.modal import modal_analysis, region_shares
-    from solver.model.rotor import load_rotor
+    sys.path.insert(0, str(HERE.parent.parent))
+    from solver.calibration import calibration_table
 
-    def ramp(x):  # smooth hinge: 0 for x <= 0
-        return np.where(x > 0, x, 0.0)
-
-    model = load_rotor(model_path)
-    st = assemble_structure(model)
-    modes = modal_analysis(linear_system(model, structure=st), n_modes=N_FIT_MODES + 1)
-    regions = node_regions(model)
-    r = []
-    for k, ref in enumerate(REFERENCE_MODES):
-        f = modes.frequency_hz[k]
-        r.append(np.log(f / ref.frequency_hz) / ref.tolerance)
-        eh, ev = modes.energy_share[k, 0], modes.energy_share[k, 1]
-        sh = eh / (eh + ev)
-        want = sh if ref.direction == "horizontal" else 1.0 - sh
-        r.append(ramp(0.75 - want) / 0.15)
-        if ref.region is not None:
-            s = region_shares(modes.shapes[k], st.M, regions)
-            other = max(v for g, v in s.items() if g != ref.region)
-            r.append(ramp(other - s.get(ref.region, 0.0) + 0.1) / 0.2)
-        r.append(h_weight * (modes.h[k] - ref.h) / 0.05)
-    r.append(ramp(np.log(F_GAP_HZ / modes.frequency_hz[N_FIT_MODES])) / 0.05)
-    sr = static_deflection(model, st)
-    rot = np.hypot(sr.theta_rad, sr.psi_rad)
-    r.append(np.log(rot[22] / REFERENCE_COLLAR_ROTATION_RAD[22]) / 0.05)
-    r.append(0.3 * np.log(rot[18] / REFERENCE_COLLAR_ROTATION_RAD[18]) / 0.1)
-    return np.array(r, float)
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "rotor.toml"
+        f.write_text(make_toml(p).replace('bearing_file = "thrust_bearing.toml"', ""))
+        return calibration_table(f)
 
 
 def fit(
     p0: dict[str, float],
-    max_nfev: int = 400,
+    max_nfev: int = 100,
     verbose: int = 1,
     only: tuple[str, ...] = (),
-    h_weight: float = 0.3,
+    h_weight: float = 1.0,
 ) -> dict[str, float]:
     """Least-squares calibration of PARAMS against SPEC §1 (frequencies, shapes, h, static tilt).
 
+    Residual: :func:`solver.calibration.calibration_residuals` of the shape-matched table of
+    :func:`solver.calibration.calibration_table`, plus ``PULL`` times the log change of every
+    parameter. Unknowns ``x = log(p / p0)`` inside ``BOUNDS``; trust-region reflective least
+    squares with a forward-difference Jacobian of step ``FD_STEP`` and Jacobian scaling.
     ``only``: fit just the PARAMS whose names start with one of these prefixes (the others
     stay fixed), e.g. the bearing damping with a larger ``h_weight``."""
-    import tempfile
-
     import numpy as np
     from scipy.optimize import least_squares
 
     sys.path.insert(0, str(HERE.parent.parent))
+    from solver.calibration import calibration_residuals
+
     keys = [k for k in p0 if not only or k.startswith(only)]
     fixed = {k: v for k, v in p0.items() if k not in keys}
-    lo = np.log([_bound(k)[0] for k in keys])
-    hi = np.log([_bound(k)[1] for k in keys])
-    x0 = np.clip(np.log([p0[k] for k in keys]), lo + 1e-9, hi - 1e-9)
+    log0 = np.log([p0[k] for k in keys])
+    lo = np.log([_bound(k)[0] for k in keys]) - log0
+    hi = np.log([_bound(k)[1] for k in keys]) - log0
+    x0 = np.clip(np.zeros(len(keys)), lo + 1e-9, hi - 1e-9)
+
+    def params(x):
+        return dict(fixed, **dict(zip(keys, np.exp(log0 + x), strict=True)))
 
     def resid(x):
-        p = dict(fixed, **dict(zip(keys, np.exp(x), strict=True)))
-        with tempfile.TemporaryDirectory() as d:
-            f = Path(d) / "rotor.toml"
-            f.write_text(make_toml(p).replace('bearing_file = "thrust_bearing.toml"', ""))
-            r = residuals(f, h_weight=h_weight)
-        return np.concatenate([r, 0.03 * (x - x0)])  # weak pull towards the representative start
+        r = calibration_residuals(calibration(params(x)), h_weight=h_weight)
+        return np.concatenate([r, PULL * x])
+
+    def jac(x):
+        r0 = resid(x)
+        J = np.empty((r0.size, x.size))
+        for j in range(x.size):
+            h = FD_STEP if x[j] + FD_STEP <= hi[j] else -FD_STEP
+            e = np.zeros_like(x)
+            e[j] = h
+            J[:, j] = (resid(x + e) - r0) / h
+        return J
 
     sol = least_squares(
-        resid, x0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-2, max_nfev=max_nfev, verbose=verbose
+        resid, x0, jac=jac, bounds=(lo, hi), x_scale="jac", max_nfev=max_nfev, verbose=verbose
     )
     out = dict(p0)
-    out.update({k: float(f"{v:.4g}") for k, v in zip(keys, np.exp(sol.x), strict=True)})
+    out.update({k: float(f"{v:.4g}") for k, v in zip(keys, np.exp(log0 + sol.x), strict=True)})
     return out
 
 
@@ -577,17 +607,27 @@ def main() -> None:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    ap.add_argument("--fit", action="store_true", help="re-calibrate PARAMS and print them")
+    ap.add_argument(
+        "--fit",
+        action="store_true",
+        help="re-calibrate PARAMS and print them (paste into PARAMS, then run without --fit)",
+    )
     ap.add_argument(
         "--only", default="", help="comma-separated PARAMS prefixes to fit (default: all)"
     )
-    ap.add_argument("--h-weight", type=float, default=0.3, help="weight of the damping residuals")
+    ap.add_argument("--h-weight", type=float, default=1.0, help="weight of the damping residuals")
+    ap.add_argument("--max-nfev", type=int, default=100, help="least-squares iterations")
     args = ap.parse_args()
     if args.fit:
         only = tuple(s for s in args.only.split(",") if s)
-        p = fit(PARAMS, only=only, h_weight=args.h_weight)
+        p = fit(PARAMS, max_nfev=args.max_nfev, only=only, h_weight=args.h_weight)
         print(json.dumps(p, indent=1))
-        write(p)
+        for row in calibration(p).rows:
+            print(
+                f"mode {row.ref.number:2d}: {row.frequency_hz:7.2f} Hz ({row.error:+.1%}), "
+                f"h {row.h:.3f} (ref {row.ref.h:.2f}), {'ok' if row.ok else 'MISS'}",
+                file=sys.stderr,
+            )
     else:
         print(f"wrote {write(PARAMS)}")
 
