@@ -12,8 +12,18 @@ NaN), ``not_converged`` (a pad tilt or cavitation set did not converge: forces a
 ``outside_domain`` (the collar plane reaches a pad's pivot line: no film, forces NaN).
 ``failed`` is True for every status but ``ok``; ``outcome`` adds the work counters.
 
-Pads of one side share their grid, so a side (and, in :func:`evaluate_many`, a chunk of
-states) is assembled as one vectorized batch; each pad is then one banded Cholesky.
+All pads of a call (both sides, and in :func:`evaluate_many` a chunk of states) go to one
+kernel call (:func:`solver.thrust.pad.solve_pad_sets`): the sides have the same grid counts,
+so their pads share the lanes of the lock-step band Cholesky.
+
+Warm start (issue 10): every :class:`BearingResult` carries a :class:`WarmStart` (tilts,
+cavitated sets and the first-order tilt predictor at its state); passing it to the next
+:func:`evaluate` of a trajectory (``warm=``) starts each pad from the predicted tilt and the
+previous cavitated set. The answer is the cold start's (the iterations converge to the
+same discrete solution, to the Newton tolerance); only the work differs. Exception: a pad
+fully cavitated at its start tilt is "unloaded" and keeps that tilt although a loaded
+equilibrium may exist elsewhere (:mod:`solver.thrust.pad`); a warm start stays on the branch
+it follows (``docs/thrust_bearing.md``).
 """
 
 from __future__ import annotations
@@ -59,6 +69,34 @@ class SideFields:
     cavitated: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class WarmStart:
+    """Start of the pad iterations taken from a solved state (direct then reverse pads).
+
+    Read-only arrays: ``tilt_rad`` (n_pads,), ``cavitated`` (n_pads, n_t-1, n_r-1) interior
+    cavitated sets, ``planes`` (n_pads, 6) the film planes it was solved at and
+    ``tilt_gradient`` (n_pads, 6) d tilt / d planes there (:data:`solver.thrust.pad.PLANES`).
+    The start at a new state is ``tilt + tilt_gradient @ (planes_new - planes)``. A cold
+    :func:`evaluate` returns a zero gradient (the predictor costs one right-hand side per
+    sweep, paid only by calls that were themselves warm-started, i.e. on a trajectory)."""
+
+    tilt_rad: np.ndarray
+    cavitated: np.ndarray
+    planes: np.ndarray
+    tilt_gradient: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("tilt_rad", "cavitated", "planes", "tilt_gradient"):
+            a = np.array(getattr(self, name), copy=True)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    def predicted_tilts(self, planes: np.ndarray) -> np.ndarray:
+        """First-order tilts at new film planes (n_pads, 6)."""
+        d = np.where(np.isfinite(self.tilt_gradient), self.tilt_gradient, 0.0)
+        return self.tilt_rad + np.einsum("pk,pk->p", d, planes - self.planes)
+
+
 @dataclass(frozen=True)
 class BearingResult:
     """Forces of the bearing at one state. Per-pad arrays are ordered direct then reverse."""
@@ -83,6 +121,7 @@ class BearingResult:
     reynolds_solves: int
     newton_iterations: int  # Newton sweeps summed over pads
     fields: tuple[SideFields, ...] | None = None
+    warm: WarmStart | None = None  # start for the next state of a trajectory (evaluate(warm=))
 
     @property
     def forces(self) -> np.ndarray:
@@ -103,14 +142,28 @@ class BearingResult:
         return float(max(f.pressure_pa.max() for f in self.fields))
 
 
-def _solve_side(spec, side, states, omega, beta0, fields):
-    planes = film.pad_planes(side, spec.clearance_m, states)  # each (N, n)
-    N, n = planes[0].shape
-    flat = tuple(a.reshape(-1) for a in planes)
-    grid = side_grid(spec, side)
-    b0 = None if beta0 is None else np.asarray(beta0, float).reshape(-1)
-    sol = pad.solve_pads(grid, flat, omega, spec.oil.viscosity_along_arc, beta=b0, fields=fields)
-    return sol, grid, (N, n)
+def _planes(spec, states):
+    """Film planes of every pad of both sides: list per side of 6 arrays (N*n,), and the
+    (N, n) shapes."""
+    out, shapes = [], []
+    for side in spec.sides:
+        planes = film.pad_planes(side, spec.clearance_m, states)  # each (N, n)
+        out.append(tuple(a.reshape(-1) for a in planes))
+        shapes.append(planes[0].shape)
+    return out, shapes
+
+
+def _solve_sides(
+    spec, states, omega, *, betas=None, actives=None, fields=False, gradient=False, planes=None
+):
+    """Both sides at the states (N, 6) in one kernel call: [(PadSolution, grid, (N, n))]."""
+    planes, shapes = _planes(spec, states) if planes is None else planes
+    grids = [side_grid(spec, side) for side in spec.sides]
+    sols = pad.solve_pad_sets(
+        grids, planes, omega, spec.oil.viscosity_along_arc, betas=betas, actives=actives,
+        fields=fields, tilt_gradient=gradient,
+    )  # fmt: skip
+    return list(zip(sols, grids, shapes, strict=True))
 
 
 def _side_loads(side, sol, shape):
@@ -118,6 +171,38 @@ def _side_loads(side, sol, shape):
     return film.collar_loads(
         side, sol.load_n.reshape(N, n), sol.s_xi.reshape(N, n), sol.s_eta.reshape(N, n)
     )
+
+
+def _stacked(planes) -> np.ndarray:
+    """(n_pads, 6) plane coefficients, direct then reverse, from the per-side tuples."""
+    return np.concatenate([np.stack(p, axis=1) for p in planes])
+
+
+def _as_state(state) -> np.ndarray:
+    q = np.zeros(6)
+    s = np.asarray(state, dtype=float).ravel()
+    q[: s.size] = s
+    return q
+
+
+def _starts(spec, planes, beta0, warm):
+    """Per-side start tilts and cavitated sets from ``beta0`` or a :class:`WarmStart`."""
+    nd = spec.direct.n_pads
+    if warm is None:
+        if beta0 is None:
+            return None, None
+        beta0 = np.asarray(beta0, float).ravel()
+        return (beta0[:nd], beta0[nd:]), None
+    if beta0 is not None:
+        raise ValueError("give either beta0 or warm, not both")
+    m, q_ = side_grid(spec, spec.direct).shape
+    if warm.cavitated.shape != (spec.n_pads, m, q_):
+        raise ValueError(
+            f"warm start for {warm.cavitated.shape} pad grids, this bearing has "
+            f"{(spec.n_pads, m, q_)}"
+        )
+    beta = warm.predicted_tilts(_stacked(planes))
+    return (beta[:nd], beta[nd:]), (warm.cavitated[:nd], warm.cavitated[nd:])
 
 
 @single_threaded
@@ -128,6 +213,7 @@ def evaluate(
     *,
     fields: bool = False,
     beta0=None,
+    warm: WarmStart | None = None,
 ) -> BearingResult:
     """Forces, moments and pad results of the bearing at one collar state.
 
@@ -138,18 +224,21 @@ def evaluate(
     speed_rad_s : runner speed, rad/s.
     fields : keep the node pressure/film fields (for plots).
     beta0 : optional (n_pads_total,) start tilts (direct then reverse), e.g. from a
-        previous state; default the aligned similarity tilt.
+        previous state; default the similarity tilt.
+    warm : optional :class:`WarmStart` of a previous state (``result.warm``): start tilts
+        predicted to first order and the previous cavitated sets (not with ``beta0``).
     """
-    q = np.zeros(6)
-    s = np.asarray(state, dtype=float).ravel()
-    q[: s.size] = s
+    q = _as_state(state)
     sides = spec.sides
-    nd = spec.direct.n_pads
-    starts = (None, None) if beta0 is None else (beta0[:nd], beta0[nd:])
+    planes = _planes(spec, q[None, :])
+    betas, actives = _starts(spec, planes[0], beta0, warm)
+    solved = _solve_sides(  # the tilt predictor costs a right-hand side: only on trajectories
+        spec, q[None, :], speed_rad_s, betas=betas, actives=actives, fields=fields,
+        gradient=warm is not None, planes=planes,
+    )  # fmt: skip
     sols, side_fields = [], []
     tot = np.zeros(3)
-    for side, b0 in zip(sides, starts, strict=True):
-        sol, grid, shape = _solve_side(spec, side, q[None, :], speed_rad_s, b0, fields)
+    for side, (sol, grid, shape) in zip(sides, solved, strict=True):
         fy, mx, mz = _side_loads(side, sol, shape)
         tot += [fy[0], mx[0], mz[0]]
         sols.append(sol)
@@ -174,6 +263,12 @@ def evaluate(
     status, message, valid = _status(spec, conv, pad_min, piv)
     if not valid:
         tot[:] = np.nan
+    warm_out = WarmStart(
+        tilt_rad=cat("beta"),
+        cavitated=cat("active"),
+        planes=_stacked(planes[0]),
+        tilt_gradient=cat("tilt_gradient") if warm is not None else np.zeros((spec.n_pads, 6)),
+    )
     return BearingResult(
         state=q,
         speed_rad_s=float(speed_rad_s),
@@ -195,6 +290,7 @@ def evaluate(
         reynolds_solves=int(sum(s_.solves for s_ in sols)),
         newton_iterations=int(sum(int(s_.iterations.sum()) for s_ in sols)),
         fields=tuple(side_fields) if fields else None,
+        warm=warm_out,
     )
 
 
@@ -224,6 +320,40 @@ def _status(spec, conv, pad_min, piv) -> tuple[Status, str, bool]:
     return Status.OK, "", True
 
 
+@single_threaded
+def force_gradient(spec: ThrustBearingSpec, result: BearingResult) -> tuple[np.ndarray, int]:
+    """Exact ``d(F_y, M_x, M_z)/d state`` (3, 6) at a solved state, pads re-equilibrated.
+
+    The derivative of the discrete solution with the cavitated sets held (they are
+    piecewise constant in the state): per pad, the partials of (W, S_xi, S_eta) with
+    respect to the film planes at fixed tilt (one factorization and three adjoint solves,
+    :func:`solver.thrust.pad.film_sensitivities`), the tilt relaxed through
+    ``d beta/dc = -(dM/dc)/(dM/dbeta)`` (the tilt acts as ``g_eta``), then the linear maps
+    state -> planes (:func:`solver.thrust.film.pad_planes`) and pad loads -> collar loads
+    (:func:`solver.thrust.film.collar_loads`). Returns ``(J, factorizations)``."""
+    if result.warm is None:
+        raise ValueError("the result carries no cavitated sets (evaluate() it again)")
+    planes, _ = _planes(spec, result.state[None, :])
+    nd = spec.direct.n_pads
+    parts, solves = pad.film_sensitivities(
+        [side_grid(spec, side) for side in spec.sides], planes, result.speed_rad_s,
+        spec.oil.viscosity_along_arc, (result.tilt_rad[:nd], result.tilt_rad[nd:]),
+        (result.warm.cavitated[:nd], result.warm.cavitated[nd:]),
+    )  # fmt: skip
+    J = np.zeros((3, 6))
+    for side, D in zip(spec.sides, parts, strict=True):
+        dm_db = D[:, 2, 2]  # dM_piv/dbeta = dM_piv/dg_eta
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dbeta = np.where((dm_db < 0)[:, None], -D[:, 2, :] / dm_db[:, None], 0.0)
+        relaxed = D + D[:, :, 2:3] * dbeta[:, None, :]  # (n, 3 loads, 6 planes)
+        base = np.stack(film.pad_planes(side, spec.clearance_m, np.zeros(6)))  # (6, n)
+        unit = np.stack(film.pad_planes(side, spec.clearance_m, np.eye(6)))  # (6 planes, 6, n)
+        dplanes = unit - base[:, None, :]  # d plane / d state, affine map
+        dloads = np.einsum("nrc,ckn->rkn", relaxed, dplanes)  # (3 loads, 6 states, n)
+        J += np.array(film.collar_loads(side, dloads[0], dloads[1], dloads[2]))
+    return J, solves
+
+
 @dataclass(frozen=True)
 class BatchResult:
     """Forces at many states. Arrays have shape (N,); forces are NaN where not computable."""
@@ -251,8 +381,7 @@ def _batch_chunk(spec, states, omega):
     hmin = np.full(N, np.inf)
     piv_ok = np.ones(N, bool)
     solves = 0
-    for side in spec.sides:
-        sol, _, shape = _solve_side(spec, side, states, omega, None, False)
+    for side, (sol, _, shape) in zip(spec.sides, _solve_sides(spec, states, omega), strict=True):
         tot += np.array(_side_loads(side, sol, shape))
         conv &= sol.converged.reshape(shape).all(axis=1)
         hmin = np.minimum(hmin, sol.min_film_m.reshape(shape).min(axis=1))
@@ -327,22 +456,19 @@ def pad_moments(spec: ThrustBearingSpec, state, beta, betadot, speed_rad_s: floa
     ``beta``, ``betadot``: (n_pads_total,) rad and rad/s, direct then reverse. Returns the
     pressure moment of each pad about its pivot line (the generalized force on beta) and
     the collar loads; no tilt equilibrium is sought."""
-    q = np.zeros(6)
-    s = np.asarray(state, dtype=float).ravel()
-    q[: s.size] = s
+    q = _as_state(state)
     beta = np.asarray(beta, float).ravel()
     betadot = np.asarray(betadot, float).ravel()
     nd = spec.direct.n_pads
-    parts = ((spec.direct, slice(0, nd)), (spec.reverse, slice(nd, None)))
+    planes, _ = _planes(spec, q[None, :])
+    sols = pad.solve_pad_sets(
+        [side_grid(spec, side) for side in spec.sides], planes, speed_rad_s,
+        spec.oil.viscosity_along_arc, betas=(beta[:nd], beta[nd:]),
+        betadots=(betadot[:nd], betadot[nd:]), equilibrate=False,
+    )  # fmt: skip
     tot = np.zeros(3)
     mom, load, hmin, conv, piv, solves = [], [], [], [], [], 0
-    for side, sl in parts:
-        planes = film.pad_planes(side, spec.clearance_m, q[None, :])
-        flat = tuple(a.reshape(-1) for a in planes)
-        sol = pad.solve_pads(
-            side_grid(spec, side), flat, speed_rad_s, spec.oil.viscosity_along_arc,
-            beta=beta[sl], betadot=betadot[sl], equilibrate=False,
-        )  # fmt: skip
+    for side, sol in zip(spec.sides, sols, strict=True):
         tot += np.array(_side_loads(side, sol, (1, side.n_pads)))[:, 0]
         mom.append(sol.s_eta)
         load.append(sol.load_n)

@@ -10,12 +10,20 @@ Brent's method, starting from the aligned-pad similarity estimate
 Linearization: generalized coordinates ``q = (y, theta, psi)`` and loads
 ``Q = (F_y, M_x, M_z)`` (the orders of :mod:`solver.collar`); about an equilibrium
 ``Q = Q0 - K dq - C qdot`` with
-``K_ij = -dQ_i/dq_j``, ``C_ij = -dQ_i/dqdot_j``, all nine terms by central differences.
-The pads re-equilibrate at every perturbed state (tilt-relaxed coefficients; the pads are
-quasi-static, no betadot). Steps: ``DY_STEP`` in y, the same collar-edge displacement in
-the tilts (``DY_STEP / R_collar``), ``DV_STEP`` in ydot and ``DV_STEP / R_collar`` in the
-tilt rates. With films of 30-300 um the truncation error is (0.5 um / h)^2 < 3e-4
-relative; pressures are linear in the rates except where the cavitated set changes.
+``K_ij = -dQ_i/dq_j``, ``C_ij = -dQ_i/dqdot_j``, all nine terms, tilt-relaxed (the pads
+re-equilibrate; they are quasi-static, no betadot). Two methods:
+
+- ``"exact"`` (default, issue 10): the derivative of the discrete solution at the state
+  with the cavitated sets held (:func:`solver.thrust.bearing.force_gradient`): one
+  evaluation and one more factorization per pad instead of 13 evaluations. It agrees with
+  the central differences to their truncation error (tested: 1e-3 on the diagonal terms);
+  where a cavitated set changes inside the difference steps the two differ by that change.
+- ``"fd"``: central differences (SPEC §3; :func:`force_jacobian`, the reference and the
+  fallback where the base state failed). Steps: ``DY_STEP`` in y, the same collar-edge
+  displacement in the tilts (``DY_STEP / R_collar``), ``DV_STEP`` in ydot and
+  ``DV_STEP / R_collar`` in the tilt rates. With films of 30-300 um the truncation error is
+  (0.5 um / h)^2 < 3e-4 relative; pressures are linear in the rates except where the
+  cavitated set changes.
 """
 
 from __future__ import annotations
@@ -231,10 +239,21 @@ def linearize(
     psi_rad: float = 0.0,
     *,
     beta0=None,
+    method: str = "exact",
 ) -> Linearization:
-    """Full 3x3 K and C over (y, theta, psi) about a static state, by central differences."""
+    """Full 3x3 K and C over (y, theta, psi) about a static state (module docstring).
+
+    ``method``: ``"exact"`` (sensitivities, default) or ``"fd"`` (central differences);
+    a base state that is not ``ok`` is always differenced (its failure is reported)."""
+    if method not in ("exact", "fd"):
+        raise ValueError(f"method must be 'exact' or 'fd', got {method!r}")
     q0 = np.array([y_m, theta_rad, psi_rad])
     base = bearing.evaluate(spec, q0, speed_rad_s, beta0=beta0)
+    if method == "exact" and base.status is Status.OK:
+        J, solves = bearing.force_gradient(spec, base)
+        return Linearization(
+            q0, base.forces, -J[:, :3], -J[:, 3:], False, 1, base.reynolds_solves + solves
+        )
     R = spec.collar_outer_radius_m
     dq = (DY_STEP, DY_STEP / R, DY_STEP / R)
     dv = (DV_STEP, DV_STEP / R, DV_STEP / R)

@@ -21,11 +21,26 @@ active-set method terminates.
 
 Start: the aligned-pad similarity solution. For an isoviscous flat film the equilibrium
 tilt of an aligned pad is ``beta = b0 h_pivot / r_outer`` with ``b0`` a pure number of the
-pad shape (computed once per pad shape and viscosity field, cached).
+pad shape (computed once per pad shape and viscosity field, cached). The start matters
+beyond the work: a pad fully cavitated at its start tilt (strong separating squeeze) is
+"unloaded" and keeps that tilt, although a loaded equilibrium may exist at another tilt
+(M_piv = 0 on the whole cavitated range: the equilibrium is not unique). Subtracting the
+tangential slope ``g_eta``, which the tilt absorbs exactly, would save ~13 % of the sweeps
+from a cold start but would pick the other branch for such pads, so the default start
+stays. A caller following a trajectory passes the previous tilts and cavitated sets
+(``beta``, ``active``), moved to first order by ``tilt_gradient`` (d beta / d planes at the
+previous solution, one adjoint solve); it follows the branch it is on.
+
+Implementation: the sweeps run in one numba kernel (:func:`_newton_kernel`); each sweep
+gathers the unconverged pads of all pad shapes of the call (same grid counts, e.g. both
+sides of the bearing) into lanes of at most ``MAX_LANES`` and factors them together
+(:mod:`solver.thrust.reynolds`, ``*_lanes``). The per-pad logic is the scalar Newton above,
+so a pad's iterates do not depend on which pads share its batch.
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -39,6 +54,9 @@ BETA_TOL = 1e-5  # converged when |dbeta| < BETA_TOL * h_pivot / (r_m arc)
 H_FLOOR_FRACTION = 0.01  # iterates keep the film above this fraction of the pivot film
 FREEZE_TOL = 1e-3  # a step below this (x tilt scale) waits while the cavitated set settles
 UNLOADED_LOAD = 1e-12  # N; a pad carrying less (fully cavitated) is "unloaded", beta kept
+MAX_LANES = 32  # pads factored together (a bearing state has 29); more: no gain, more memory
+MIN_LANES = 8  # batches are padded to a multiple of this (shorter lane loops are not faster)
+PLANES = ("h0", "g_xi", "g_eta", "h0dot", "g_xidot", "g_etadot")  # order of plane coefficients
 
 
 @dataclass(frozen=True)
@@ -58,6 +76,8 @@ class PadSolution:
     pressure: np.ndarray | None = None  # (P, n_t+1, n_r+1) node pressure, Pa
     film: np.ndarray | None = None  # (P, n_t+1, n_r+1) node film, m
     cavitated: np.ndarray | None = None  # (P, n_t+1, n_r+1) bool
+    active: np.ndarray | None = None  # (P, n_t-1, n_r-1) bool: interior cavitated set
+    tilt_gradient: np.ndarray | None = None  # (P, 6) d beta / d planes (PLANES order)
 
 
 def _mu_fields(grid: rey.PadGrid, mu_of_frac):
@@ -86,6 +106,527 @@ def tilt_bounds(grid: rey.PadGrid, h0, g_xi, g_eta):
     return lo, hi, h_piv, ok
 
 
+# ------------------------------------------------------------------------ geometry pack
+
+
+@lru_cache(maxsize=64)
+def _geometry(grids: tuple[rey.PadGrid, ...], mu_of_frac) -> tuple[np.ndarray, ...]:
+    """Contiguous per-shape arrays of the kernels, stacked over the shapes (G, ...)."""
+    g0 = grids[0]
+    if any((g.n_r, g.n_t) != (g0.n_r, g0.n_t) for g in grids):
+        raise ValueError("pad shapes solved together must have the same grid counts")
+    parts = []
+    for g in grids:
+        mu_rf, mu_tf = _mu_fields(g, mu_of_frac)
+        parts.append(
+            (
+                g.xi_rf, g.eta_rf, g.xi_tf, g.eta_tf, g.interior(g.xi), g.interior(g.eta),
+                g.weight, g.g_r, g.g_t, g.couette,
+                np.broadcast_to(mu_rf, g.xi_rf.shape), np.broadcast_to(mu_tf, g.xi_tf.shape),
+            )
+        )  # fmt: skip
+    return tuple(np.ascontiguousarray(np.stack(a).astype(float)) for a in zip(*parts, strict=True))
+
+
+# ------------------------------------------------------------------------ kernels
+# Lane arrays have the lane (pad of the batch) innermost: (m, q, L) interior fields,
+# (m, q+1, L) radial faces, (m+1, q, L) circumferential faces (m = n_t-1, q = n_r-1).
+# Lanes past the batch's pads hold a dummy pad: unit film, fully cavitated (identity).
+
+
+@rey.jit
+def _view(buf, shape):
+    """Contiguous view of the first prod(shape) entries of a flat work buffer."""
+    size = 1
+    for d in shape:
+        size *= d
+    return buf[:size].reshape(shape)
+
+
+@rey.jit
+def _lanes(shape_of, planes, bdot, beta, ids, nl):
+    """Per-lane shape index and film coefficients (h0, g_xi, g_eta + beta, h0dot, g_xidot,
+    g_etadot + betadot) of the pads ``ids``; dummy lanes: shape 0, unit film, no motion."""
+    sl = np.zeros(nl, np.int64)
+    c = np.zeros((6, nl))
+    c[0, :] = 1.0
+    for p in range(ids.size):
+        u = ids[p]
+        sl[p] = shape_of[u]
+        for k in range(6):
+            c[k, p] = planes[u, k]
+        c[2, p] += beta[u]
+        c[5, p] += bdot[u]
+    return sl, c
+
+
+@rey.jit
+def _assemble(geo, sl, c, ids, omega, act, h_rf, a_r, h_tf, a_t, b, actl):
+    """Face films and coefficients, right-hand side and start cavitated set of a batch."""
+    xi_rf, eta_rf, xi_tf, eta_tf, xi_i, eta_i, wgt, g_r, g_t, cou, mu_rf, mu_tf = geo
+    m, q1, nl = a_r.shape
+    q = q1 - 1
+    for j in range(m):
+        for i in range(q1):
+            for p in range(nl):
+                s = sl[p]
+                h = c[0, p] + c[1, p] * xi_rf[s, j, i] + c[2, p] * eta_rf[s, j, i]
+                h_rf[j, i, p] = h
+                a_r[j, i, p] = (h * h * h / (12.0 * mu_rf[s, j, i])) * g_r[s, i]
+    for j in range(m + 1):
+        for i in range(q):
+            for p in range(nl):
+                s = sl[p]
+                h = c[0, p] + c[1, p] * xi_tf[s, j, i] + c[2, p] * eta_tf[s, j, i]
+                h_tf[j, i, p] = h
+                a_t[j, i, p] = (h * h * h / (12.0 * mu_tf[s, j, i])) * g_t[s, i]
+    for j in range(m):
+        for i in range(q):
+            for p in range(nl):
+                s = sl[p]
+                hdot = c[3, p] + c[4, p] * xi_i[s, j, i] + c[5, p] * eta_i[s, j, i]
+                couette = -omega * cou[s, i] * (h_tf[j + 1, i, p] - h_tf[j, i, p])
+                b[j, i, p] = couette - hdot * wgt[s, j, i]
+                actl[j, i, p] = act[ids[p], j, i] if p < ids.size else True
+
+
+@rey.jit
+def _film_derivative_rhs(geo, sl, omega, coord, h_rf, a_r, h_tf, a_t, p, actl, da_r, da_t, out):
+    """``out = db/dc - (dA/dc) p`` (zero on cavitated nodes) for the film coefficient ``c``
+    of the face coordinate ``coord`` (0: h0, unit; 1: g_xi, xi; 2: g_eta and the tilt,
+    eta); ``dk/dc = 3 k / h * coordinate``. ``da_r``, ``da_t``: work arrays."""
+    xi_rf, eta_rf, xi_tf, eta_tf = geo[0], geo[1], geo[2], geo[3]
+    cou = geo[9]
+    m, q1, nl = a_r.shape
+    q = q1 - 1
+    for j in range(m):
+        for i in range(q1):
+            for p_ in range(nl):
+                s = sl[p_]
+                x = 1.0 if coord == 0 else (xi_rf[s, j, i] if coord == 1 else eta_rf[s, j, i])
+                da_r[j, i, p_] = 3.0 * a_r[j, i, p_] / h_rf[j, i, p_] * x
+    for j in range(m + 1):
+        for i in range(q):
+            for p_ in range(nl):
+                s = sl[p_]
+                x = 1.0 if coord == 0 else (xi_tf[s, j, i] if coord == 1 else eta_tf[s, j, i])
+                da_t[j, i, p_] = 3.0 * a_t[j, i, p_] / h_tf[j, i, p_] * x
+    rey.operator_lanes(da_r, da_t, p, out)
+    for j in range(m):
+        for i in range(q):
+            for p_ in range(nl):
+                s = sl[p_]
+                if coord == 0:
+                    db = 0.0  # a uniform film change leaves the Couette term unchanged
+                elif coord == 1:
+                    db = -omega * cou[s, i] * (xi_tf[s, j + 1, i] - xi_tf[s, j, i])
+                else:
+                    db = -omega * cou[s, i] * (eta_tf[s, j + 1, i] - eta_tf[s, j, i])
+                out[j, i, p_] = 0.0 if actl[j, i, p_] else db - out[j, i, p_]
+
+
+@rey.jit
+def _area_moment(geo, sl, coord, actl, scale, out):
+    """``out = scale * cell area * coordinate`` (0: 1, 1: xi, 2: eta), zero on cavitated
+    nodes: with ``scale = -1`` the db/dc of the film-rate coefficient c (0: h0dot, 1:
+    g_xidot, 2: g_etadot); with +1 the right-hand side of the adjoint of W, S_xi, S_eta."""
+    xi_i, eta_i, wgt = geo[4], geo[5], geo[6]
+    m, q, nl = out.shape
+    for j in range(m):
+        for i in range(q):
+            for p_ in range(nl):
+                s = sl[p_]
+                x = 1.0 if coord == 0 else (xi_i[s, j, i] if coord == 1 else eta_i[s, j, i])
+                out[j, i, p_] = 0.0 if actl[j, i, p_] else scale * wgt[s, j, i] * x
+
+
+@rey.jit
+def _lane_sums(geo, sl, x, out):
+    """``out[k, lane] = sum x * cell area * (1, xi, eta)[k]`` (W, S_xi, S_eta of a field)."""
+    xi_i, eta_i, wgt = geo[4], geo[5], geo[6]
+    m, q, nl = x.shape
+    out[...] = 0.0
+    for j in range(m):
+        for i in range(q):
+            for p_ in range(nl):
+                s = sl[p_]
+                xa = x[j, i, p_] * wgt[s, j, i]
+                out[0, p_] += xa
+                out[1, p_] += xa * xi_i[s, j, i]
+                out[2, p_] += xa * eta_i[s, j, i]
+
+
+@rey.jit
+def _solve_stack(C, xs, work):
+    """Solve the right-hand sides ``xs`` (R, m, q, L) in place with one pass over the factor."""
+    nr, m, q, nl = xs.shape
+    if nr == 1:
+        rey.solve_lanes(C, xs.reshape(m * q, 1, nl))
+        return
+    X = _view(work, (m * q, nr, nl))
+    for r in range(nr):
+        X[:, r, :] = xs[r].reshape(m * q, nl)
+    rey.solve_lanes(C, X)
+    for r in range(nr):
+        xs[r] = X[:, r, :].copy().reshape(m, q, nl)
+
+
+def _workspace(m: int, q: int) -> tuple[np.ndarray, ...]:
+    """Flat work buffers of the kernels for ``MAX_LANES`` lanes, kept per thread and grid.
+
+    Several MB: allocating them per call cost a page fault per 4 kB page (about 1 ms per
+    evaluation, measured); the buffers hold no state between calls."""
+    cache = _SCRATCH.__dict__.setdefault("buffers", {})
+    if (m, q) not in cache:
+        cache[(m, q)] = _new_workspace(m, q, max(MIN_LANES, -(-MAX_LANES // 8) * 8))
+    return cache[(m, q)]
+
+
+_SCRATCH = threading.local()
+
+
+def _new_workspace(m, q, nl):
+    face = m * (q + 1) * nl + (m + 1) * q * nl
+    node = m * q * nl
+    return (
+        np.empty(face), np.empty(face), np.empty(face), np.empty(face),  # films, coefficients
+        np.empty(m * q * (q + 1) * nl),  # band factor
+        np.empty(6 * node),  # b, p, w, dp, lam, src
+        np.empty(4 * node),  # multi-RHS solves
+        np.empty(2 * node, np.bool_),  # cavitated sets: this sweep's, the next one's
+    )  # fmt: skip
+
+
+@rey.jit
+def _batch(geo, shape_of, planes, bdot, beta, act, ids, omega, ws):
+    """Assemble and factor a batch; solve the pressure. Returns the lane fields."""
+    m, q = act.shape[1], act.shape[2]
+    nl = max(MIN_LANES, -(-ids.size // 8) * 8)
+    sl, c = _lanes(shape_of, planes, bdot, beta, ids, nl)
+    h_rf = _view(ws[0], (m, q + 1, nl))
+    h_tf = _view(ws[0][m * (q + 1) * nl :], (m + 1, q, nl))
+    a_r = _view(ws[1], (m, q + 1, nl))
+    a_t = _view(ws[1][m * (q + 1) * nl :], (m + 1, q, nl))
+    node = m * q * nl
+    b = _view(ws[5], (m, q, nl))
+    actl = _view(ws[7], (m, q, nl))
+    _assemble(geo, sl, c, ids, omega, act, h_rf, a_r, h_tf, a_t, b, actl)
+    C = _view(ws[4], (m * q, q + 1, nl))
+    rey.band_lanes(a_r, a_t, actl, C)
+    p = _view(ws[5][node:], (m, q, nl))
+    for j in range(m):
+        for i in range(q):
+            for p_ in range(nl):
+                p[j, i, p_] = 0.0 if actl[j, i, p_] else b[j, i, p_]
+    spd = rey.cholesky_lanes(C, p.reshape(m * q, 1, nl), True)  # and L y = b
+    rey.backward_lanes(C, p.reshape(m * q, 1, nl))
+    return sl, h_rf, h_tf, a_r, a_t, b, actl, C, p, spd
+
+
+@rey.jit
+def _newton_kernel(
+    geo, shape_of, planes, bdot, omega, equilibrate, beta, br_lo, br_hi, scale, todo0,
+    act, p_out, load, s_xi, s_eta, dmdb, conv, iters, gradient, want_gradient,
+    max_iter, beta_tol, freeze_tol, unloaded_load, lcp_tol, ws,
+):  # fmt: skip
+    """All Newton sweeps (module docstring) of the pads with ``todo0``; fills the outputs.
+
+    Returns (factorizations, all matrices positive definite)."""
+    m, q = act.shape[1], act.shape[2]
+    node = m * q
+    solves = 0
+    todo = np.flatnonzero(todo0)
+    nr = 2 if (equilibrate and want_gradient) else 1
+    for _ in range(max_iter):
+        if todo.size == 0:
+            break
+        keep = np.empty(todo.size, np.int64)
+        n_keep = 0
+        for start in range(0, todo.size, MAX_LANES):
+            ids = todo[start : start + MAX_LANES]
+            sl, h_rf, h_tf, a_r, a_t, b, actl, C, p, spd = _batch(
+                geo, shape_of, planes, bdot, beta, act, ids, omega, ws
+            )
+            if not spd:
+                return solves, False
+            solves += ids.size
+            nl = p.shape[2]
+            w = _view(ws[5][2 * node * nl :], (m, q, nl))
+            rey.operator_lanes(a_r, a_t, p, w)
+            w -= b
+            sums = np.empty((3, nl))
+            _lane_sums(geo, sl, p, sums)
+            rhs = _view(ws[5][3 * node * nl :], (nr, m, q, nl))
+            dp, lam = rhs[0], rhs[nr - 1]
+            dsums = np.zeros((3, nl))
+            if not equilibrate:
+                dp[...] = 0.0
+            else:
+                _film_derivative_rhs(geo, sl, omega, 2, h_rf, a_r, h_tf, a_t, p, actl,
+                                     ws[2][: a_r.size].reshape(a_r.shape),
+                                     ws[3][: a_t.size].reshape(a_t.shape), dp)  # fmt: skip
+                if want_gradient:  # adjoint of M_piv: A lam = cell area * eta
+                    _area_moment(geo, sl, 2, actl, 1.0, lam)
+                _solve_stack(C, rhs, ws[6])
+                _lane_sums(geo, sl, dp, dsums)
+            pmax = np.zeros(nl)
+            bmax = np.zeros(nl)
+            for j in range(m):
+                for i in range(q):
+                    for p_ in range(nl):
+                        pmax[p_] = max(pmax[p_], abs(p[j, i, p_]))
+                        bmax[p_] = max(bmax[p_], abs(b[j, i, p_]))
+            tol_p = -lcp_tol * (pmax + 1e-300)
+            tol_w = -lcp_tol * (bmax + 1e-300)
+            new_act = _view(ws[7][node * nl :], (m, q, nl))
+            changed = np.zeros(nl, np.bool_)
+            for j in range(m):
+                for i in range(q):
+                    for p_ in range(nl):
+                        a_ = actl[j, i, p_]
+                        new = w[j, i, p_] > tol_w[p_] if a_ else p[j, i, p_] < tol_p[p_]
+                        new_act[j, i, p_] = new
+                        changed[p_] |= new != a_
+            corr = np.zeros(nl)
+            done = np.zeros(nl, np.bool_)
+            for p_ in range(ids.size):
+                u = ids[p_]
+                same = not changed[p_]
+                W, M = sums[0, p_], sums[2, p_]
+                iters[u] += 1
+                if not equilibrate:
+                    load[u], s_xi[u], s_eta[u] = W, sums[1, p_], M
+                    conv[u] = same
+                    if not same:
+                        keep[n_keep] = u
+                        n_keep += 1
+                    continue
+                dM = dsums[2, p_]
+                unloaded = same and W <= unloaded_load
+                if same and M > 0:
+                    br_lo[u] = max(br_lo[u], beta[u])
+                if same and M < 0:
+                    br_hi[u] = min(br_hi[u], beta[u])
+                step = -M / dM
+                good = np.isfinite(step) and dM < 0
+                if not good:
+                    step = 0.0
+                small = same and good and abs(step) <= beta_tol * scale[u]
+                done[p_] = small or unloaded
+                new_beta = beta[u] + step
+                if new_beta <= br_lo[u]:
+                    new_beta = 0.5 * (beta[u] + br_lo[u])
+                if new_beta >= br_hi[u]:
+                    new_beta = 0.5 * (beta[u] + br_hi[u])
+                if not good:
+                    new_beta = 0.5 * (br_lo[u] + br_hi[u])
+                if not same and abs(step) <= freeze_tol * scale[u]:
+                    new_beta = beta[u]  # hold: let the cavitated set settle at fixed beta
+                dmdb[u] = dM
+                conv[u] = done[p_]
+                if done[p_]:
+                    corr[p_] = 0.0 if unloaded else step  # the last step, to first order
+                    load[u] = W + corr[p_] * dsums[0, p_]
+                    s_xi[u] = sums[1, p_] + corr[p_] * dsums[1, p_]
+                    s_eta[u] = M + corr[p_] * dM
+                    beta[u] = beta[u] + corr[p_]
+                    if want_gradient and good:
+                        gradient[u, 2] = -1.0  # the tilt absorbs a tangential slope
+                else:
+                    load[u], s_xi[u], s_eta[u] = W, sums[1, p_], M
+                    beta[u] = new_beta
+                    keep[n_keep] = u
+                    n_keep += 1
+            # back to the pads: a converged pad keeps the set it was solved with
+            for j in range(m):
+                for i in range(q):
+                    for p_ in range(ids.size):
+                        u = ids[p_]
+                        p_out[u, j, i] = p[j, i, p_] + corr[p_] * dp[j, i, p_]
+                        act[u, j, i] = actl[j, i, p_] if done[p_] else new_act[j, i, p_]
+            if equilibrate and want_gradient:
+                _tilt_gradient(geo, sl, ids, omega, h_rf, a_r, h_tf, a_t, p, actl, lam,
+                               dmdb, conv, gradient, ws)  # fmt: skip
+        todo = keep[:n_keep].copy()
+    return solves, True
+
+
+@rey.jit
+def _tilt_gradient(geo, sl, ids, omega, h_rf, a_r, h_tf, a_t, p, actl, lam, dmdb, conv,
+                   gradient, ws):  # fmt: skip
+    """``d beta / d planes = -(dM/d planes) / (dM/d beta)`` of the pads of this batch that
+    converged, with ``dM/dc = lam . (db/dc - dA/dc p)`` (adjoint ``lam`` of M)."""
+    m, q, nl = p.shape
+    src = _view(ws[5][5 * m * q * nl :], (m, q, nl))
+    for k in (0, 1, 3, 4, 5):
+        if k < 2:
+            _film_derivative_rhs(geo, sl, omega, k, h_rf, a_r, h_tf, a_t, p, actl,
+                                 ws[2][: a_r.size].reshape(a_r.shape),
+                                 ws[3][: a_t.size].reshape(a_t.shape), src)  # fmt: skip
+        else:
+            _area_moment(geo, sl, k - 3, actl, -1.0, src)
+        acc = np.zeros(nl)
+        for j in range(m):
+            for i in range(q):
+                for p_ in range(nl):
+                    acc[p_] += lam[j, i, p_] * src[j, i, p_]
+        for p_ in range(ids.size):
+            u = ids[p_]
+            if conv[u] and dmdb[u] < 0:
+                gradient[u, k] = -acc[p_] / dmdb[u]
+
+
+@rey.jit
+def _sensitivity_kernel(geo, shape_of, planes, bdot, beta, act, omega, out, ws):
+    """Partial derivatives of ``(W, S_xi, S_eta)`` with respect to the plane coefficients
+    (PLANES order) at fixed tilt and cavitated set, into ``out`` (P, 3, 6); one
+    factorization per pad and three adjoint solves: ``dR/dc = lam_R . (db/dc - dA/dc p)``,
+    ``A lam_R = (cell area) * (1, xi, eta)``. Returns (factorizations, positive definite)."""
+    P, m, q = act.shape
+    allp = np.arange(P)
+    for start in range(0, P, MAX_LANES):
+        ids = allp[start : start + MAX_LANES]
+        sl, h_rf, h_tf, a_r, a_t, b, actl, C, p, spd = _batch(
+            geo, shape_of, planes, bdot, beta, act, ids, omega, ws
+        )
+        if not spd:
+            return start, False
+        nl = p.shape[2]
+        lam = np.empty((3, m, q, nl))  # adjoints of W, S_xi, S_eta
+        for r in range(3):
+            _area_moment(geo, sl, r, actl, 1.0, lam[r])
+        _solve_stack(C, lam, ws[6])
+        src = np.empty((m, q, nl))
+        for k in range(6):
+            if k < 3:
+                _film_derivative_rhs(geo, sl, omega, k, h_rf, a_r, h_tf, a_t, p, actl,
+                                     ws[2][: a_r.size].reshape(a_r.shape),
+                                     ws[3][: a_t.size].reshape(a_t.shape), src)  # fmt: skip
+            else:
+                _area_moment(geo, sl, k - 3, actl, -1.0, src)
+            for r in range(3):
+                acc = np.zeros(nl)
+                for j in range(m):
+                    for i in range(q):
+                        for p_ in range(nl):
+                            acc[p_] += lam[r, j, i, p_] * src[j, i, p_]
+                for p_ in range(ids.size):
+                    out[ids[p_], r, k] = acc[p_]
+    return P, True
+
+
+# ------------------------------------------------------------------------ entry points
+
+
+def _start_tilts(grid, mu_of_frac, h_piv):
+    """Similarity start: the aligned pad's tilt at the pivot film (module docstring)."""
+    return aligned_tilt_factor(grid, mu_of_frac) * h_piv / grid.r_outer_m
+
+
+def solve_pad_sets(
+    grids,
+    planes_list,
+    omega: float,
+    mu_of_frac,
+    *,
+    betas=None,
+    betadots=None,
+    actives=None,
+    equilibrate: bool = True,
+    fields: bool = False,
+    tilt_gradient: bool = False,
+) -> list[PadSolution]:
+    """:func:`solve_pads` for several pad shapes with the same grid counts in one kernel
+    call (e.g. both sides of the bearing: their pads share the lanes of a batch).
+
+    ``grids``, ``planes_list`` and the optional ``betas``, ``betadots``, ``actives``
+    (start cavitated sets, (P, n_t-1, n_r-1) bool) are sequences with one entry per shape
+    (an entry may be None). Returns one :class:`PadSolution` per shape."""
+    grids = tuple(grids)
+    ns = len(grids)
+    betas = [None] * ns if betas is None else list(betas)
+    betadots = [None] * ns if betadots is None else list(betadots)
+    actives = [None] * ns if actives is None else list(actives)
+    geo = _geometry(grids, mu_of_frac)
+    m, q = grids[0].shape
+    cols = {k: [] for k in ("planes", "shape", "bdot", "beta", "lo", "hi", "scale", "ok", "act")}
+    hpivs = []
+    for g, (grid, planes) in enumerate(zip(grids, planes_list, strict=True)):
+        h0, g_xi, g_eta, h0d, g_xid, g_etad = (np.asarray(a, dtype=float) for a in planes)
+        P = h0.shape[0]
+        lo, hi, h_piv, ok = tilt_bounds(grid, h0, g_xi, g_eta)
+        beta = betas[g]
+        if beta is None:
+            beta = _start_tilts(grid, mu_of_frac, h_piv)
+        beta = np.array(beta, dtype=float, copy=True).reshape(P)
+        bdot = np.zeros(P) if betadots[g] is None else np.asarray(betadots[g], float).reshape(P)
+        scale = np.abs(h_piv) / (0.5 * (grid.r_inner_m + grid.r_outer_m) * grid.arc_rad)
+        if equilibrate:
+            beta = np.clip(beta, np.where(ok, lo, beta), np.where(ok, hi, beta))
+            inside = ok & (beta > lo) & (beta < hi)
+            beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
+        else:
+            ok = ok & (beta > lo) & (beta < hi)
+        act = np.zeros((P, m, q), bool) if actives[g] is None else actives[g]
+        act = np.asarray(act, bool)
+        if act.shape != (P, m, q):
+            raise ValueError(f"start cavitated sets must have shape {(P, m, q)}, got {act.shape}")
+        cols["planes"].append(np.stack([h0, g_xi, g_eta, h0d, g_xid, g_etad], axis=1))
+        cols["shape"].append(np.full(P, g, np.int64))
+        for key, val in (("bdot", bdot), ("beta", beta), ("lo", lo), ("hi", hi),
+                         ("scale", scale), ("ok", ok), ("act", act)):  # fmt: skip
+            cols[key].append(val)
+        hpivs.append(h_piv)
+    cat = {k: np.ascontiguousarray(np.concatenate(v)) for k, v in cols.items()}
+    Pt = cat["beta"].size
+    beta = cat["beta"]
+    act = cat["act"].copy()
+    p_out = np.zeros((Pt, m, q))
+    load, s_xi, s_eta, dmdb = (np.zeros(Pt) for _ in range(4))
+    conv = np.zeros(Pt, bool)
+    iters = np.zeros(Pt, np.int64)
+    gradient = np.zeros((Pt, 6))
+    solves, spd = _newton_kernel(
+        geo, cat["shape"], cat["planes"], cat["bdot"], float(omega), bool(equilibrate), beta,
+        cat["lo"].copy(), cat["hi"].copy(), cat["scale"], cat["ok"], act, p_out, load, s_xi,
+        s_eta, dmdb, conv, iters, gradient, bool(tilt_gradient and equilibrate),
+        NEWTON_MAX_ITER, BETA_TOL, FREEZE_TOL, UNLOADED_LOAD, rey.LCP_TOL, _workspace(m, q),
+    )  # fmt: skip
+    if not spd:
+        raise np.linalg.LinAlgError("pad matrix not positive definite")
+    assert solves == iters.sum()
+    out = []
+    start = 0
+    for g, grid in enumerate(grids):
+        P = hpivs[g].size
+        sl = slice(start, start + P)
+        start += P
+        pl = cat["planes"][sl]
+        film_nodes = rey.plane(pl[:, 0], pl[:, 1], pl[:, 2] + beta[sl], grid.xi, grid.eta)
+        sol = dict(
+            beta=beta[sl],
+            load_n=load[sl],
+            s_xi=s_xi[sl],
+            s_eta=s_eta[sl],
+            dm_dbeta=dmdb[sl],
+            min_film_m=film_nodes.reshape(P, -1).min(axis=1),
+            pivot_film_m=hpivs[g],
+            converged=conv[sl] & cat["ok"][sl],
+            iterations=iters[sl],
+            solves=int(iters[sl].sum()),  # one factorization per pad and sweep
+            active=act[sl],
+            tilt_gradient=gradient[sl] if tilt_gradient else None,
+        )
+        if fields:
+            sol.update(
+                pressure=_full(grid, np.maximum(p_out[sl], 0.0)),
+                film=film_nodes,
+                cavitated=_full(grid, act[sl], False),
+            )
+        out.append(PadSolution(**sol))
+    return out
+
+
 def solve_pads(
     grid: rey.PadGrid,
     planes,
@@ -96,6 +637,8 @@ def solve_pads(
     betadot=None,
     equilibrate: bool = True,
     fields: bool = False,
+    active=None,
+    tilt_gradient: bool = False,
 ) -> PadSolution:
     """Pressure of a batch of pads of one shape, with tilt equilibrium or at fixed tilt.
 
@@ -107,132 +650,42 @@ def solve_pads(
     omega : runner speed, rad/s.
     mu_of_frac : callable, viscosity (Pa s) at fractions of the arc.
     beta : (P,) tilt (fixed when ``equilibrate`` is False, else the Newton start; default
-        the aligned similarity tilt).
+        the similarity tilt ``b0 h_pivot / r_outer - g_eta``).
     betadot : (P,) pad tilt rate, rad/s, entering dh/dt (pad dynamics; default 0).
     equilibrate : solve M_piv = 0 for beta (default) or keep beta fixed.
     fields : also return node pressure, film and cavitation fields.
+    active : (P, n_t-1, n_r-1) bool start cavitated sets (warm start; default none).
+    tilt_gradient : also return ``d beta / d planes`` (P, 6) at the solution (warm start
+        predictor; one more right-hand side per sweep).
     """
-    h0, g_xi, g_eta, h0d, g_xid, g_etad = (np.asarray(a, dtype=float) for a in planes)
-    P = h0.shape[0]
-    mu_rf, mu_tf = _mu_fields(grid, mu_of_frac)
-    lo, hi, h_piv, ok = tilt_bounds(grid, h0, g_xi, g_eta)
-    if beta is None:
-        beta = aligned_tilt_factor(grid, mu_of_frac) * h_piv / grid.r_outer_m
-    beta = np.array(beta, dtype=float, copy=True).reshape(P)
-    bdot = np.zeros(P) if betadot is None else np.asarray(betadot, float).reshape(P)
-    beta_scale = np.abs(h_piv) / (0.5 * (grid.r_inner_m + grid.r_outer_m) * grid.arc_rad)
-    if equilibrate:
-        beta = np.clip(beta, np.where(ok, lo, beta), np.where(ok, hi, beta))
-        inside = ok & (beta > lo) & (beta < hi)
-        beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
-    else:
-        ok = ok & (beta > lo) & (beta < hi)
-    br_lo, br_hi = lo.copy(), hi.copy()
+    return solve_pad_sets(
+        (grid,), (planes,), omega, mu_of_frac, betas=(beta,), betadots=(betadot,),
+        actives=(active,), equilibrate=equilibrate, fields=fields, tilt_gradient=tilt_gradient,
+    )[0]  # fmt: skip
 
-    wgt, xi_i, eta_i = grid.weight, grid.interior(grid.xi), grid.interior(grid.eta)
-    shape = grid.shape
-    p_all = np.zeros((P,) + shape)
-    act_all = np.zeros((P,) + shape, bool)
-    load = np.zeros(P)
-    s_xi = np.zeros(P)
-    s_eta = np.zeros(P)
-    dmdb = np.zeros(P)
-    conv = np.zeros(P, bool)
-    iters = np.zeros(P, int)
-    solves = 0
-    todo = np.flatnonzero(ok)
-    for _ in range(NEWTON_MAX_ITER):
-        if todo.size == 0:
-            break
-        u = todo
-        ge = g_eta[u] + beta[u]
-        h_rf = rey.plane(h0[u], g_xi[u], ge, grid.xi_rf, grid.eta_rf)
-        h_tf = rey.plane(h0[u], g_xi[u], ge, grid.xi_tf, grid.eta_tf)
-        hdot = rey.plane(h0d[u], g_xid[u], g_etad[u] + bdot[u], xi_i, eta_i)
-        a_r, a_t = rey.conductances(grid, h_rf, h_tf, mu_rf, mu_tf)
-        b = rey.couette_rhs(grid, omega, h_tf) - hdot * wgt
-        act = act_all[u]
-        fac = rey.BandedCholesky(rey.banded_upper(a_r, a_t, act))
-        solves += u.size
-        p = fac.solve(np.where(act, 0.0, b))
-        w_mult = rey.apply_operator(a_r, a_t, p) - b
-        pscale = np.abs(p).reshape(u.size, -1).max(axis=1)[:, None, None] + 1e-300
-        wscale = np.abs(b).reshape(u.size, -1).max(axis=1)[:, None, None] + 1e-300
-        new_act = rey.switch_active(p, w_mult, act, pscale, wscale)
-        same = (new_act == act).reshape(u.size, -1).all(axis=1)
-        pw = p * wgt
-        W = pw.reshape(u.size, -1).sum(axis=1)
-        M = (pw * eta_i).reshape(u.size, -1).sum(axis=1)
-        iters[u] += 1
-        if not equilibrate:
-            p_all[u], act_all[u] = p, new_act
-            load[u], s_eta[u] = W, M
-            s_xi[u] = (pw * xi_i).reshape(u.size, -1).sum(axis=1)
-            conv[u] = same
-            todo = u[~same]
-            continue
-        da_r = 3.0 * a_r / h_rf * grid.eta_rf
-        da_t = 3.0 * a_t / h_tf * grid.eta_tf
-        db = -omega * grid.couette * (grid.eta_tf[1:, :] - grid.eta_tf[:-1, :])
-        rhs2 = db - rey.apply_operator(da_r, da_t, p)
-        dp = fac.solve(np.where(act, 0.0, rhs2))
-        dM = (dp * wgt * eta_i).reshape(u.size, -1).sum(axis=1)
-        unloaded = same & (W <= UNLOADED_LOAD)
-        # Newton step, safeguarded by the sign bracket (M decreases with beta).
-        # (only a settled cavitated set gives a trustworthy sign of M)
-        br_lo[u] = np.where(same & (M > 0), np.maximum(br_lo[u], beta[u]), br_lo[u])
-        br_hi[u] = np.where(same & (M < 0), np.minimum(br_hi[u], beta[u]), br_hi[u])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = -M / dM
-        good = np.isfinite(step) & (dM < 0)
-        step = np.where(good, step, 0.0)
-        small = same & good & (np.abs(step) <= BETA_TOL * beta_scale[u])
-        done = small | unloaded
-        new = beta[u] + step
-        lo_u, hi_u = br_lo[u], br_hi[u]
-        new = np.where(new <= lo_u, 0.5 * (beta[u] + lo_u), new)
-        new = np.where(new >= hi_u, 0.5 * (beta[u] + hi_u), new)
-        new = np.where(good, new, 0.5 * (lo_u + hi_u))
-        # near the root a node on the cavitation boundary could make the joint update
-        # cycle: hold beta while the active set settles (PDAS at fixed film terminates)
-        freeze = ~same & (np.abs(step) <= FREEZE_TOL * beta_scale[u])
-        new = np.where(freeze, beta[u], new)
-        # converged pads: apply the final step to first order
-        corr = np.where(done & ~unloaded, step, 0.0)
-        p_fin = p + corr[:, None, None] * dp
-        keep = done[:, None, None]
-        p_all[u] = np.where(keep, p_fin, p)
-        act_all[u] = np.where(keep, act, new_act)
-        pw = p_all[u] * wgt
-        load[u] = pw.reshape(u.size, -1).sum(axis=1)
-        s_xi[u] = (pw * xi_i).reshape(u.size, -1).sum(axis=1)
-        s_eta[u] = (pw * eta_i).reshape(u.size, -1).sum(axis=1)
-        dmdb[u] = dM
-        beta[u] = np.where(done, beta[u] + corr, new)
-        conv[u] = done
-        todo = u[~done]
-    p_all = np.maximum(p_all, 0.0)
-    film_nodes = rey.plane(h0, g_xi, g_eta + beta, grid.xi, grid.eta)
-    min_film = film_nodes.reshape(P, -1).min(axis=1)
-    out = dict(
-        beta=beta,
-        load_n=load,
-        s_xi=s_xi,
-        s_eta=s_eta,
-        dm_dbeta=dmdb,
-        min_film_m=min_film,
-        pivot_film_m=h_piv,
-        converged=conv & ok,
-        iterations=iters,
-        solves=solves,
-    )
-    if fields:
-        out.update(
-            pressure=_full(grid, p_all),
-            film=film_nodes,
-            cavitated=_full(grid, act_all, False),
-        )
-    return PadSolution(**out)
+
+def film_sensitivities(grids, planes_list, omega: float, mu_of_frac, betas, actives):
+    """Partial derivatives ``d(W, S_xi, S_eta)/d planes`` at fixed tilts and cavitated sets.
+
+    Returns ``(list of (P, 3, 6) arrays, one per shape, factorizations)``; columns in
+    :data:`PLANES` order. The tilt-relaxed derivative follows from these (row 2 is M_piv;
+    the tilt acts as ``g_eta``): ``dR/dc - dR/dg_eta (dM/dc) / (dM/dg_eta)``."""
+    grids = tuple(grids)
+    geo = _geometry(grids, mu_of_frac)
+    planes = np.concatenate([np.stack([np.asarray(a, float) for a in pl], axis=1)
+                             for pl in planes_list])  # fmt: skip
+    shape_of = np.concatenate([np.full(len(b), g, np.int64) for g, b in enumerate(betas)])
+    beta = np.ascontiguousarray(np.concatenate([np.asarray(b, float) for b in betas]))
+    act = np.ascontiguousarray(np.concatenate([np.asarray(a, bool) for a in actives]))
+    out = np.zeros((beta.size, 3, 6))
+    solves, spd = _sensitivity_kernel(
+        geo, shape_of, np.ascontiguousarray(planes), np.zeros(beta.size), beta, act,
+        float(omega), out, _workspace(*act.shape[1:]),
+    )  # fmt: skip
+    if not spd:
+        raise np.linalg.LinAlgError("pad matrix not positive definite")
+    splits = np.cumsum([len(b) for b in betas])[:-1]
+    return np.split(out, splits), int(solves)
 
 
 @lru_cache(maxsize=64)

@@ -25,15 +25,26 @@ banded SPD); for an M-matrix the method terminates in finitely many steps.
 
 Arrays are laid out ``(pad, vartheta index j, r index i)``; "interior" arrays have shape
 ``(P, n_t - 1, n_r - 1)``.
+
+Kernels (issue 10, "fast Reynolds"). The pads of a batch share one grid, hence one band
+structure, so they are factored in lock-step: the ``*_lanes`` kernels (numba) hold a batch
+with the pad index innermost (``(..., L)``, "lanes"), and every inner loop runs over the
+lanes: the band Cholesky of 29 pads is then one pass of short vector loops instead of 29
+LAPACK ``dpbtrf`` calls (measured on the 2-core machines: 20-25 µs per pad instead of
+90-125 µs; numbers in ``docs/thrust_bearing.md``). Column band storage
+``C[k, t, l] = A[k + t, k]`` (``t = 0 .. kd``), unknown ``k = j (n_r - 1) + i``. The lane loops
+index with unsigned integers: numba's negative-index wraparound on signed indices keeps
+LLVM from vectorizing them (about 2x on the factorization).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numba
 import numpy as np
-from scipy.linalg import lapack
 
 LCP_MAX_ITER = 50  # active-set sweeps; an M-matrix LCP terminates long before this
 LCP_TOL = 1e-12  # relative tolerance on p and on the multiplier w when switching sets
@@ -175,25 +186,204 @@ def banded_upper(a_r, a_t, active=None) -> np.ndarray:
     return ab.reshape(P, m * q, kd + 1)
 
 
+def jit(fn):
+    """``numba.njit`` for the kernels, cached on disk (``__pycache__`` or ``NUMBA_CACHE_DIR``).
+
+    Float division follows numpy (inf/nan, no exception: the Newton safeguards test for it).
+    Where no cache location is writable (a read-only install) the kernels are compiled in
+    each process instead (seconds at first use), never an error."""
+    opts = {"error_model": "numpy", "nogil": True}
+    try:
+        return numba.njit(cache=True, **opts)(fn)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(**opts)(fn)
+
+
+_U = np.uint64  # unsigned lane indices (see the module docstring)
+
+
+@jit
+def cholesky_lanes(C, x, five_point: bool) -> bool:
+    """In-place band Cholesky ``A = L L^T`` of a batch, column storage ``C`` (n, kd+1, L),
+    and the forward substitution ``L y = b`` of the right-hand sides ``x`` (n, R, L; R may
+    be 0) fused into it (each column is used while it is in cache).
+
+    On return ``C[k, 0] = 1 / L[k, k]`` and ``C[k, t] = L[k + t, k]``, ``x = y``. With
+    ``five_point`` only the entries ``t = 0, 1, kd`` of A are read (a 5-point operator has
+    no others): the rest of the band is cleared as the factorization reaches it, which saves
+    a pass over memory. Returns False when a pivot is not positive (not positive definite)."""
+    n, kd1, nl = C.shape
+    kd = kd1 - 1
+    nr = x.shape[1]
+    Cf = C.reshape(-1)
+    xf = x.reshape(-1)
+    lanes = _U(nl)
+    xrow = _U(nr * nl)
+    ok = True
+    if five_point:
+        for r in range(min(kd, n)):
+            for t in range(2, kd):
+                C[r, t, :] = 0.0
+    for k in range(n):
+        base = _U(k * kd1 * nl)
+        if five_point and k + kd < n:
+            rb = _U((k + kd) * kd1 * nl)
+            for t in range(_U(2) * lanes, _U(kd) * lanes):
+                Cf[rb + t] = 0.0
+        for p in range(lanes):
+            if not Cf[base + p] > 0.0:
+                ok = False
+            Cf[base + p] = 1.0 / math.sqrt(Cf[base + p])
+        m = min(kd, n - 1 - k)
+        for t in range(1, m + 1):
+            o = base + _U(t) * lanes
+            for p in range(lanes):
+                Cf[o + p] *= Cf[base + p]
+        xb = _U(k) * xrow
+        for r in range(_U(nr)):
+            o = xb + r * lanes
+            for p in range(lanes):
+                xf[o + p] *= Cf[base + p]
+        for t1 in range(1, m + 1):
+            row = _U((k + t1) * kd1 * nl)
+            l1 = base + _U(t1) * lanes
+            for t2 in range(t1, m + 1):
+                r_ = row + _U(t2 - t1) * lanes
+                c2 = base + _U(t2) * lanes
+                for p in range(lanes):
+                    Cf[r_ + p] -= Cf[c2 + p] * Cf[l1 + p]
+            xt = _U(k + t1) * xrow
+            for r in range(_U(nr)):
+                o, ot = xb + r * lanes, xt + r * lanes
+                for p in range(lanes):
+                    xf[ot + p] -= Cf[l1 + p] * xf[o + p]
+    return ok
+
+
+@jit
+def forward_lanes(C, x) -> None:
+    """``L y = b`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
+    n, kd1, nl = C.shape
+    kd = kd1 - 1
+    nr = x.shape[1]
+    Cf = C.reshape(-1)
+    xf = x.reshape(-1)
+    lanes = _U(nl)
+    row = _U(nr * nl)
+    for k in range(n):
+        cb = _U(k * kd1 * nl)
+        xb = _U(k) * row
+        for r in range(_U(nr)):
+            o = xb + r * lanes
+            for p in range(lanes):
+                xf[o + p] *= Cf[cb + p]
+        for t in range(1, min(kd, n - 1 - k) + 1):
+            ct = cb + _U(t) * lanes
+            xt = _U(k + t) * row
+            for r in range(_U(nr)):
+                o, ot = xb + r * lanes, xt + r * lanes
+                for p in range(lanes):
+                    xf[ot + p] -= Cf[ct + p] * xf[o + p]
+
+
+@jit
+def backward_lanes(C, x) -> None:
+    """``L^T x = y`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
+    n, kd1, nl = C.shape
+    kd = kd1 - 1
+    nr = x.shape[1]
+    Cf = C.reshape(-1)
+    xf = x.reshape(-1)
+    lanes = _U(nl)
+    row = _U(nr * nl)
+    for k in range(n - 1, -1, -1):
+        cb = _U(k * kd1 * nl)
+        xb = _U(k) * row
+        for t in range(1, min(kd, n - 1 - k) + 1):
+            ct = cb + _U(t) * lanes
+            xt = _U(k + t) * row
+            for r in range(_U(nr)):
+                o, ot = xb + r * lanes, xt + r * lanes
+                for p in range(lanes):
+                    xf[o + p] -= Cf[ct + p] * xf[ot + p]
+        for r in range(_U(nr)):
+            o = xb + r * lanes
+            for p in range(lanes):
+                xf[o + p] *= Cf[cb + p]
+
+
+@jit
+def solve_lanes(C, x) -> None:
+    """Solve ``A x = b`` in place, ``x`` (n, R, L): R right-hand sides per lane."""
+    forward_lanes(C, x)
+    backward_lanes(C, x)
+
+
+@jit
+def band_lanes(a_r, a_t, active, C) -> None:
+    """Column band storage of A (module docstring) for a batch of pads, into ``C``.
+
+    ``a_r`` (m, q+1, L), ``a_t`` (m+1, q, L) face coefficients, ``active`` (m, q, L) bool:
+    cavitated nodes get an identity row and column; ``C`` (m q, q+1, L). Only the entries
+    ``t = 0, 1, q`` are written (factor with ``cholesky_lanes(..., five_point=True)``)."""
+    m, q1, nl = a_r.shape
+    q = q1 - 1
+    for j in range(m):
+        for i in range(q):
+            k = j * q + i
+            for p in range(nl):
+                act = active[j, i, p]
+                diag = a_r[j, i, p] + a_r[j, i + 1, p] + a_t[j, i, p] + a_t[j + 1, i, p]
+                C[k, 0, p] = 1.0 if act else diag
+                east = i + 1 < q and not (act or active[j, i + 1, p])
+                north = j + 1 < m and not (act or active[j + 1, i, p])
+                if q > 1:
+                    C[k, 1, p] = -a_r[j, i + 1, p] if east else 0.0
+                C[k, q, p] = -a_t[j + 1, i, p] if north else 0.0
+
+
+@jit
+def operator_lanes(a_r, a_t, x, out) -> None:
+    """``out = A x`` (the full operator, no cavitated rows) for interior ``x`` (m, q, L)."""
+    m, q, nl = x.shape
+    for j in range(m):
+        for i in range(q):
+            for p in range(nl):
+                xc = x[j, i, p]
+                xw = x[j, i - 1, p] if i > 0 else 0.0
+                xe = x[j, i + 1, p] if i + 1 < q else 0.0
+                xs = x[j - 1, i, p] if j > 0 else 0.0
+                xn = x[j + 1, i, p] if j + 1 < m else 0.0
+                out[j, i, p] = (
+                    a_r[j, i + 1, p] * (xc - xe)
+                    + a_r[j, i, p] * (xc - xw)
+                    + a_t[j + 1, i, p] * (xc - xn)
+                    + a_t[j, i, p] * (xc - xs)
+                )
+
+
 class BandedCholesky:
-    """Banded Cholesky factors of a batch of SPD pad matrices, reusable for extra RHS."""
+    """Band Cholesky factors of a batch of SPD pad matrices, reusable for extra RHS.
+
+    Takes LAPACK's upper band storage as built by :func:`banded_upper` ((P, n, kd+1),
+    ``ab[p, j, kd + i - j] = A[i, j]``) and factors the batch with :func:`cholesky_lanes`."""
 
     def __init__(self, ab: np.ndarray):
-        self.factors = []  # callers pin BLAS threads at the bearing-level entry (solver._blas)
-        for k in range(ab.shape[0]):
-            c, info = lapack.dpbtrf(ab[k].T, lower=0, overwrite_ab=1)
-            if info != 0:
-                raise np.linalg.LinAlgError(f"pad matrix not positive definite (info={info})")
-            self.factors.append(c)
+        P, n, kd1 = ab.shape
+        kd = kd1 - 1
+        C = np.zeros((n, kd1, P))
+        for t in range(kd1):  # C[k, t] = A[k + t, k] = ab[k + t, kd - t]
+            C[: n - t, t, :] = ab[:, t:, kd - t].T
+        if not cholesky_lanes(C, np.empty((n, 0, P)), False):
+            raise np.linalg.LinAlgError("pad matrix not positive definite")
+        self.C = C
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """Solve for ``rhs`` of shape (P, n_t-1, n_r-1) (one RHS per pad)."""
-        shape = rhs.shape
-        flat = rhs.reshape(shape[0], -1)
-        out = np.empty_like(flat)
-        for k, c in enumerate(self.factors):
-            out[k], info = lapack.dpbtrs(c, flat[k], lower=0)
-        return out.reshape(shape)
+        P = rhs.shape[0]
+        x = np.ascontiguousarray(rhs.reshape(P, -1).T)[:, None, :]
+        solve_lanes(self.C, x)
+        return x[:, 0, :].T.reshape(rhs.shape)
 
 
 def couette_rhs(grid: PadGrid, omega, h_tf) -> np.ndarray:
