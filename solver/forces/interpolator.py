@@ -1,0 +1,601 @@
+"""``interpolator``: static collar forces interpolated in 3-D plus damping as functions of y
+(SPEC §7.2, the reference study's interpolator model; issue 10)
+
+    F(y, θ, ψ, ẏ, θ̇, ψ̇) = F_static(y, θ, ψ) − C(y) q̇,     q̇ = (ẏ, θ̇, ψ̇),
+
+with forces ``(F_y, M_x, M_z)`` and states in the orders of :mod:`solver.collar`.
+
+**Coordinates** (barrel-normalized, SPEC §3 "barrel"): the grid covers ``|y| ≤ y_max``
+(160 µm) and the tilt disc ``φ = √(θ² + ψ²) ≤ ρ(y) = f_t (cl/2 − |y| − h_min)/R`` (R the
+collar radius, ``f_t`` the grid's tilt fraction, 0.97: on the barrel's own edge the pads of
+the direct side, which reach the collar rim, have no converged tilt equilibrium for
+−72 µm < y ≤ 0 — a film far below ``h_min`` anyway). A state maps to
+
+- the block ``σ = sign(y)`` (y ≥ 0: +) and ``a = |y| ∈ [0, y_max]``;
+- ``s = φ/ρ(y) ∈ [0, 1]`` and ``α = atan2(ψ, θ) ∈ [0, 2π)`` (periodic),
+
+a uniform grid of ``(NY + 1)/2 × NR × NA`` nodes per block (the two blocks share the nodes
+at y = 0; in each block ρ is linear in a, so the forces are smooth in (a, s, α), while
+across y = 0 the normalization has a kink that the split keeps out of every cell). The
+nodes at s = 0 are one state per a (a polar axis): their data are exactly constant in α.
+
+**Scheme** (:mod:`solver.forces._interp_kernel`): tricubic Hermite interpolation (C¹) with
+fourth-order finite-difference node derivatives and a Fritsch–Carlson monotonicity limiter
+along a and s (no overshoot where the forces rise steeply toward a wall; inactive on
+smooth data as the grid is refined, so the scheme keeps its fourth order). Interpolated are
+``G = F w(y)`` with ``w = (1 − (y/(cl/2))²)² = (h_D h_R/(cl/2)²)²``: with aligned pads the
+similarity law ``F_y = C_D/h_D² − C_R/h_R²`` makes ``G_y`` a quadratic in y, so the
+1/h² rise toward both walls costs no accuracy. The fourth channel is the minimum film
+(same scheme, no weight): a state whose interpolated film is ≤ ``h_min`` is flagged
+``film_failure`` (forces kept, as Reynolds does).
+
+**Damping**: the 3×3 C of :func:`solver.thrust.linearize` at the static equilibria of the
+aligned collar (zero tilt) — the load path — at ``n_c`` equidistant equilibrium positions
+over the grid's whole y range (their loads −F_y(y) run from −3.47 MN to +0.55 MN and
+contain −200 … +50 kN; a narrower load path would leave the ends of the barrel to an
+extrapolation). Each ``C_ij`` is a not-a-knot cubic spline of ``C_ij(y) w(y)^{3/2}``
+(``1/h³`` squeeze scaling removed). ``damping=False`` gives F = F_static (the reference's
+"undamped" study; ``--no-thrust-damping`` in the time integration).
+
+**Domain**: the barrel at the grid's speed only (3600 rpm; another speed is
+``outside_domain``, never extrapolated), rates ``|ẏ| ≤ 0.4 m/s``, ``|θ̇|, |ψ̇| ≤ 0.15
+rad/s`` (the ranges the linear damping is meant for), and the grid (φ ≤ ρ(y)); states
+outside are ``outside_domain`` with NaN forces and a message naming the limit.
+
+**Jacobian** (analytic, ``analytic_jacobian = True``): ∂F_static/∂(y, θ, ψ) from the
+interpolant by the chain rule through (a, s, α) and the weight, ``−C(y)`` for the rates,
+and ``−(∂C/∂y) q̇`` in the y column.
+
+**Build** (reproducible; docs/interpolator.md):
+``python -m solver.forces.interpolator build [--out PATH] [--grid NY NR NA] [--workers 2]``
+evaluates Reynolds at every node and linearizes along the load path on the parallel runner
+(:mod:`solver.doe.runner`: resumable, Ctrl-C keeps the finished chunks) and writes
+``assets/w501d/surrogates/interpolator.npz`` with its metadata (bearing file and sha256,
+solver settings, speed, axes, the load path, the command) and a JSON sidecar.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from solver.collar import FORCES, STATE, as_states
+from solver.forces import _interp_kernel as kernel
+from solver.forces.base import FILM, OK, OUTSIDE, BarrelDomain, ForceBatch
+
+FORMAT = "ssv-interpolator"
+VERSION = 1
+FILE_NAME = "interpolator.npz"
+#: exponent p of the static weight w = (h_D h_R/(cl/2)²)^p (similarity: F ~ 1/h²)
+STATIC_WEIGHT_POWER = 2
+#: exponent of the damping weight (squeeze films: C ~ 1/h³)
+DAMPING_WEIGHT_POWER = 3
+N_CHANNELS = 4  # (F_y, M_x, M_z, minimum film)
+SPEED_RTOL = 1e-9  # a speed within this relative distance of the grid's is the grid's
+
+
+class InterpolatorError(ValueError):
+    """An interpolator file that cannot be used (missing, another bearing, another format)."""
+
+
+# ------------------------------------------------------------------------ coordinates
+@dataclass(frozen=True)
+class BarrelGrid:
+    """The grid's axes in barrel-normalized coordinates (module docstring).
+
+    ``n_a`` nodes in a = |y| over [0, y_max] per block, ``n_s`` in s over [0, 1], ``n_alpha``
+    in α over [0, 2π) (periodic)."""
+
+    half_clearance_m: float
+    collar_radius_m: float
+    h_min_m: float
+    y_max_m: float
+    tilt_fraction: float
+    n_a: int
+    n_s: int
+    n_alpha: int
+
+    @property
+    def shape(self) -> tuple[int, int, int, int]:
+        """Node array shape (blocks, n_a, n_s, n_alpha); block 0: y ≤ 0, block 1: y ≥ 0."""
+        return (2, self.n_a, self.n_s, self.n_alpha)
+
+    @property
+    def ny(self) -> int:
+        """Distinct y levels (the NY of ``--grid``)."""
+        return 2 * self.n_a - 1
+
+    def tilt_radius_rad(self, y_m) -> np.ndarray:
+        """ρ(y) = f_t (cl/2 − |y| − h_min)/R, the grid's largest tilt at y."""
+        return self.tilt_fraction * (self.half_clearance_m - np.abs(y_m) - self.h_min_m) / (
+            self.collar_radius_m)  # fmt: skip
+
+    def node_states(self) -> np.ndarray:
+        """Physical ``(y, θ, ψ)`` of every node, (2, n_a, n_s, n_alpha, 3)."""
+        a = np.linspace(0.0, self.y_max_m, self.n_a)
+        s = np.linspace(0.0, 1.0, self.n_s)
+        alpha = 2.0 * np.pi * np.arange(self.n_alpha) / self.n_alpha
+        out = np.empty(self.shape + (3,))
+        for b, sign in enumerate((-1.0, 1.0)):
+            y = sign * a
+            phi = s[None, :] * self.tilt_radius_rad(y)[:, None]  # (n_a, n_s)
+            out[b, ..., 0] = y[:, None, None]
+            out[b, ..., 1] = phi[:, :, None] * np.cos(alpha)
+            out[b, ..., 2] = phi[:, :, None] * np.sin(alpha)
+        out[:, :, 0, :, 1:] = 0.0  # the polar axis: exactly aligned
+        return out
+
+    def as_dict(self) -> dict:
+        return {
+            "coordinates": "block sign(y); a = |y|; s = phi/rho(y); alpha = atan2(psi, theta)",
+            "rho": "tilt_fraction * (cl/2 - |y| - h_min) / R",
+            "y_max_m": self.y_max_m, "tilt_fraction": self.tilt_fraction,
+            "half_clearance_m": self.half_clearance_m, "collar_radius_m": self.collar_radius_m,
+            "h_min_m": self.h_min_m, "n_a": self.n_a, "n_s": self.n_s, "n_alpha": self.n_alpha,
+            "grid": [self.ny, self.n_s, self.n_alpha],
+        }  # fmt: skip
+
+    @classmethod
+    def from_dict(cls, d: dict) -> BarrelGrid:
+        keys = ("half_clearance_m", "collar_radius_m", "h_min_m", "y_max_m", "tilt_fraction",
+                "n_a", "n_s", "n_alpha")  # fmt: skip
+        return cls(**{k: d[k] for k in keys})
+
+
+def static_weight(y_m, half_clearance_m: float):
+    """``w = (1 − (y/(cl/2))²)^p`` and ``dw/dy`` (p = STATIC_WEIGHT_POWER)."""
+    return _weight(y_m, half_clearance_m, STATIC_WEIGHT_POWER)
+
+
+def _weight(y, half, p):
+    g = 1.0 - (y / half) ** 2
+    gp = g ** (p - 1)
+    return gp * g, p * gp * (-2.0 * y / half**2)
+
+
+# --------------------------------------------------------------------------- damping
+@dataclass(frozen=True)
+class DampingFit:
+    """C(y) (3, 3) on the aligned load path: piecewise cubics on equidistant y nodes."""
+
+    y_nodes_m: np.ndarray  # (n_c,)
+    C_nodes: np.ndarray  # (n_c, 3, 3) N s/m ... from linearize
+    half_clearance_m: float
+    coef: np.ndarray = field(init=False, repr=False)  # (n_c-1, 4, 9), descending powers of dy
+
+    def __post_init__(self) -> None:
+        from scipy.interpolate import CubicSpline
+
+        w, _ = _weight(self.y_nodes_m, self.half_clearance_m, DAMPING_WEIGHT_POWER)
+        H = self.C_nodes.reshape(-1, 9) * w[:, None]
+        sp = CubicSpline(self.y_nodes_m, H, axis=0, bc_type="not-a-knot")
+        object.__setattr__(self, "coef", np.ascontiguousarray(np.moveaxis(sp.c, 0, 1)))
+
+    def at(self, y_m: float, *, derivative: bool = True):
+        """``C(y)`` and (``derivative``) ``dC/dy`` (3, 3) at one y (scalar arithmetic of
+        :meth:`__call__`)."""
+        y0, y1 = float(self.y_nodes_m[0]), float(self.y_nodes_m[-1])
+        n = len(self.y_nodes_m)
+        h = (y1 - y0) / (n - 1)
+        i = min(max(int((y_m - y0) / h), 0), n - 2)
+        dy = y_m - (y0 + i * h)
+        c0, c1, c2, c3 = self.coef[i]
+        H = ((c0 * dy + c1) * dy + c2) * dy + c3
+        g = 1.0 - (y_m / self.half_clearance_m) ** 2
+        w = g**3
+        C = H / w
+        if not derivative:
+            return C.reshape(3, 3)
+        dH = (3.0 * c0 * dy + 2.0 * c1) * dy + c2
+        dw = 3.0 * g * g * (-2.0 * y_m / self.half_clearance_m**2)
+        return C.reshape(3, 3), ((dH - C * dw) / w).reshape(3, 3)
+
+    def __call__(self, y_m: np.ndarray, *, derivative: bool = True):
+        """``C(y)`` and (``derivative``) ``dC/dy``, each (N, 3, 3), for y inside the nodes'
+        range."""
+        y0, y1 = self.y_nodes_m[0], self.y_nodes_m[-1]
+        n = len(self.y_nodes_m)
+        h = (y1 - y0) / (n - 1)
+        i = np.clip(((y_m - y0) / h).astype(np.intp), 0, n - 2)
+        dy = (y_m - (y0 + i * h))[:, None]
+        c = self.coef[i]  # (N, 4, 9)
+        H = ((c[:, 0] * dy + c[:, 1]) * dy + c[:, 2]) * dy + c[:, 3]
+        w, dw = _weight(y_m, self.half_clearance_m, DAMPING_WEIGHT_POWER)
+        C = H / w[:, None]
+        if not derivative:
+            return C.reshape(-1, 3, 3)
+        dH = (3.0 * c[:, 0] * dy + 2.0 * c[:, 1]) * dy + c[:, 2]
+        dC = (dH - C * dw[:, None]) / w[:, None]
+        return C.reshape(-1, 3, 3), dC.reshape(-1, 3, 3)
+
+
+# ----------------------------------------------------------------------------- model
+@dataclass(frozen=True)
+class InterpolatorForceModel:
+    """The interpolator behind the force protocol (:class:`solver.forces.ForceModel`).
+
+    ``values`` (2, n_a, n_s, n_alpha, 4): Reynolds ``(F_y, M_x, M_z, min film)`` at the
+    nodes of ``grid``; ``damping``: C(y), or None for the undamped model."""
+
+    grid: BarrelGrid
+    values: np.ndarray = field(repr=False)
+    speed_rad_s: float
+    damping: DampingFit | None
+    domain: BarrelDomain
+    metadata: dict = field(default_factory=dict, repr=False)
+    limit: bool = True
+    name: str = "interpolator"
+    analytic_jacobian: bool = True
+    cells: np.ndarray = field(init=False, repr=False)  # (n_cells, 4, 64) monomials
+
+    def __post_init__(self) -> None:
+        g = self.grid
+        if self.values.shape != g.shape + (N_CHANNELS,):
+            raise InterpolatorError(f"node values of shape {self.values.shape}, expected "
+                                    f"{g.shape + (N_CHANNELS,)}")  # fmt: skip
+        if not np.all(np.isfinite(self.values)):
+            raise InterpolatorError("the node values are not all finite")
+        y = self.grid.node_states()[..., 0]
+        w, _ = static_weight(y, g.half_clearance_m)
+        G = self.values.copy()
+        G[..., :3] *= w[..., None]
+        blocks = [
+            kernel.cell_coefficients(
+                kernel.node_data(G[b], limit=(self.limit, self.limit), zero_axis1_start=True)
+            )
+            for b in range(2)
+        ]
+        P = np.stack(blocks).reshape(-1, N_CHANNELS, 64)
+        object.__setattr__(self, "cells", np.ascontiguousarray(P))
+
+    def with_damping(self, on: bool) -> InterpolatorForceModel:
+        """The same grid with (``on``) or without the damping."""
+        if on and self.damping is None:
+            raise InterpolatorError("this interpolator has no damping fit")
+        from dataclasses import replace
+
+        return self if on else replace(self, damping=None)
+
+    # ---------------------------------------------------------------- the protocol
+    def evaluate(self, states, speed_rad_s: float, *, jacobian: bool = False) -> ForceBatch:
+        """Forces (N, 3) at states (N, 6) (or (6,)); see :class:`solver.forces.ForceBatch`.
+
+        Rows outside the domain (another speed, outside the barrel or the grid, rates
+        beyond the damping fit's ranges) are ``outside_domain`` with NaN forces; rows whose
+        interpolated minimum film is ≤ h_min are ``film_failure`` with their forces."""
+        q = as_states(states)
+        n = q.shape[0]
+        if n == 1:
+            one = self._evaluate_one(q, speed_rad_s, jacobian)
+            if one is not None:
+                return one
+        g = self.grid
+        y, th, ps = q[:, 0], q[:, 1], q[:, 2]
+        a = np.abs(y)
+        phi = np.hypot(th, ps)
+        rho = g.tilt_radius_rad(a)
+        rates = np.abs(q[:, 3:])
+        d = self.domain
+        speed_ok = abs(speed_rad_s - self.speed_rad_s) <= SPEED_RTOL * self.speed_rad_s
+        inside = (
+            (a <= g.y_max_m) & (phi <= rho) & (rates[:, 0] <= d.ydot_max_m_s)
+            & (rates[:, 1] <= d.tilt_rate_max_rad_s) & (rates[:, 2] <= d.tilt_rate_max_rad_s)
+        ) if speed_ok else np.zeros(n, bool)  # fmt: skip
+        F = np.full((n, 3), np.nan)
+        J = np.full((n, 3, 6), np.nan) if jacobian else None
+        hmin = np.full(n, np.nan)
+        full = bool(inside.all())
+        rows = slice(None) if full else np.flatnonzero(inside)
+        if full or rows.size:
+            f, jac, film = self._interpolate(q[rows], a[rows], phi[rows], rho[rows], jacobian)
+            F[rows] = f
+            hmin[rows] = film
+            if jacobian:
+                J[rows] = jac
+        codes = np.where(inside, OK, OUTSIDE).astype(np.int8)
+        thin = inside & (hmin <= d.h_min_m)
+        codes[thin] = FILM
+        if full and not thin.any():
+            msgs: tuple[str, ...] = ("",) * n
+        else:
+            msgs = self._messages(q, codes, inside, hmin, speed_rad_s, phi, rho)
+        return ForceBatch(F, codes, msgs, {"evaluations": n}, J, hmin)
+
+    def _evaluate_one(self, q, speed_rad_s, jacobian) -> ForceBatch | None:
+        """One state inside the domain, in scalar arithmetic (a single call is dominated by
+        per-operation overhead; the same formulas as :meth:`_interpolate`). None: the state
+        is flagged, the general path writes its message."""
+        g, d = self.grid, self.domain
+        y, th, ps, v0, v1, v2 = q[0].tolist()
+        a = abs(y)
+        phi = math.hypot(th, ps)
+        room = g.half_clearance_m - a - g.h_min_m
+        rho = g.tilt_fraction * room / g.collar_radius_m
+        if not (
+            abs(speed_rad_s - self.speed_rad_s) <= SPEED_RTOL * self.speed_rad_s
+            and a <= g.y_max_m
+            and phi <= rho
+            and abs(v0) <= d.ydot_max_m_s
+            and abs(v1) <= d.tilt_rate_max_rad_s
+            and abs(v2) <= d.tilt_rate_max_rad_s
+        ):
+            return None  # fmt: skip
+        ua = a * ((g.n_a - 1) / g.y_max_m)
+        ia = min(int(ua), g.n_a - 2)
+        ta = ua - ia
+        s = phi / rho
+        us = s * (g.n_s - 1)
+        is_ = min(int(us), g.n_s - 2)
+        ts = us - is_
+        ual = (math.atan2(ps, th) * (g.n_alpha / (2.0 * math.pi))) % g.n_alpha
+        ial = min(int(ual), g.n_alpha - 1)
+        tal = ual - ial
+        pos = y >= 0.0
+        cell = ((pos * (g.n_a - 1) + ia) * (g.n_s - 1) + is_) * g.n_alpha + ial
+        p0 = (1.0, ta, ta * ta, ta * ta * ta)
+        p1 = (1.0, ts, ts * ts, ts * ts * ts)
+        p2 = (1.0, tal, tal * tal, tal * tal * tal)
+        hc = g.half_clearance_m
+        gw = 1.0 - (y / hc) ** 2
+        w = gw * gw
+        Pc = self.cells[cell]
+        if not jacobian:
+            W = np.multiply.outer(np.multiply.outer(p0, p1), p2).reshape(64)
+            G = (Pc @ W).tolist()
+            F = np.array([[G[0] / w, G[1] / w, G[2] / w]])
+            if self.damping is not None:
+                F[0] -= self.damping.at(y, derivative=False) @ np.array([v0, v1, v2])
+            J = None
+        else:
+            d0 = (0.0, 1.0, 2.0 * ta, 3.0 * ta * ta)
+            d1 = (0.0, 1.0, 2.0 * ts, 3.0 * ts * ts)
+            d2 = (0.0, 1.0, 2.0 * tal, 3.0 * tal * tal)
+            # (∂G/∂α)/s: in the first s cell the factors of axis 1 are t_s^(m-1)/1
+            o1 = (0.0, 1.0, ts, ts * ts) if is_ == 0 else tuple(x / us for x in p1)
+            X0 = np.array((p0, d0, p0, p0))
+            X1 = np.array((p1, p1, d1, o1))
+            X2 = np.array((p2, p2, p2, d2))
+            Wm = X0[:, :, None, None] * X1[:, None, :, None] * X2[:, None, None, :]
+            R = (Pc[:3] @ Wm.reshape(4, 64).T).tolist()  # (3 forces, [G, G_a, G_s, G_α])
+            G3 = float(Pc[3] @ Wm[0].reshape(64))
+            dw = 2.0 * gw * (-2.0 * y / hc**2)
+            sign = 1.0 if pos else -1.0
+            ca, sa = (th / phi, ps / phi) if phi > 0 else (1.0, 0.0)
+            fa, fs, fal = (g.n_a - 1) / g.y_max_m, float(g.n_s - 1), (
+                g.n_alpha / (2.0 * math.pi) * (g.n_s - 1))  # fmt: skip
+            F = np.empty((1, 3))
+            J = np.zeros((1, 3, 6))
+            for c in range(3):
+                Gv, Ga, Gs, Gal = R[c]
+                Ga *= fa
+                Gs *= fs
+                Gal *= fal
+                f = Gv / w
+                F[0, c] = f
+                J[0, c, 0] = (sign * Ga + Gs * sign * s / room - f * dw) / w
+                J[0, c, 1] = (Gs * ca - Gal * sa) / (rho * w)
+                J[0, c, 2] = (Gs * sa + Gal * ca) / (rho * w)
+            G = (None, None, None, G3)
+            if self.damping is not None:
+                C, dC = self.damping.at(y)
+                qd = np.array([v0, v1, v2])
+                F[0] -= C @ qd
+                J[0, :, 0] -= dC @ qd
+                J[0, :, 3:] = -C
+        film = G[3]
+        if film <= d.h_min_m:
+            return None  # the general path flags it
+        return ForceBatch(F, np.zeros(1, np.int8), ("",), {"evaluations": 1}, J,
+                          np.array([film]))  # fmt: skip
+
+    def _interpolate(self, q, a, phi, rho, jacobian):
+        g = self.grid
+        y = q[:, 0]
+        pos = y >= 0.0
+        ua = a * ((g.n_a - 1) / g.y_max_m)
+        ia, ta = kernel.locate(ua, g.n_a)
+        s = phi / rho
+        us = s * (g.n_s - 1)
+        is_, ts = kernel.locate(us, g.n_s)
+        alpha = np.arctan2(q[:, 2], q[:, 1])
+        ual = alpha * (g.n_alpha / (2.0 * np.pi))
+        ial, tal = kernel.locate(ual, g.n_alpha, periodic=True)
+        cells = ((pos * (g.n_a - 1) + ia) * (g.n_s - 1) + is_) * g.n_alpha + ial
+        w, dw = static_weight(y, g.half_clearance_m)
+        if not jacobian:
+            G = kernel.evaluate_cells(self.cells, cells, ta, ts, tal)
+            F = G[:, :3] / w[:, None]
+            if self.damping is not None:
+                C = self.damping(y, derivative=False)
+                F -= np.einsum("nij,nj->ni", C, q[:, 3:])
+            return F, None, G[:, 3]
+        # ∂G/∂α divided by s: in the first s cell u_s = t_s, so (t_s^m)/u_s = t_s^(m−1)
+        # (the m = 0 coefficients vanish there: the data at s = 0 are constant in α)
+        p1, _ = kernel.powers(ts)
+        first = is_ == 0
+        safe = np.where(first, 1.0, us)
+        over = np.where(first[:, None], np.concatenate(
+            [np.zeros_like(ts)[:, None], p1[:, :3]], axis=1), p1 / safe[:, None])  # fmt: skip
+        G, (Ga, Gs, Gal_s) = kernel.evaluate_cells(
+            self.cells, cells, ta, ts, tal, gradient=True, axis2_over_t1=over
+        )
+        Ga = Ga[:, :3] * ((g.n_a - 1) / g.y_max_m)  # per m of a
+        Gs = Gs[:, :3] * (g.n_s - 1)  # per unit s
+        Gal_s = Gal_s[:, :3] * (g.n_alpha / (2.0 * np.pi)) * (g.n_s - 1)  # (∂G/∂α)/s
+        F = G[:, :3] / w[:, None]
+        sign = np.where(pos, 1.0, -1.0)[:, None]
+        room = (g.half_clearance_m - a - g.h_min_m)[:, None]
+        ca = np.where(phi > 0, q[:, 1] / np.where(phi > 0, phi, 1.0), 1.0)[:, None]
+        sa = np.where(phi > 0, q[:, 2] / np.where(phi > 0, phi, 1.0), 0.0)[:, None]
+        dG_dy = sign * Ga + Gs * sign * s[:, None] / room
+        dG_dth = (Gs * ca - Gal_s * sa) / rho[:, None]
+        dG_dps = (Gs * sa + Gal_s * ca) / rho[:, None]
+        J = np.zeros((q.shape[0], 3, 6))
+        J[:, :, 0] = (dG_dy - F * dw[:, None]) / w[:, None]
+        J[:, :, 1] = dG_dth / w[:, None]
+        J[:, :, 2] = dG_dps / w[:, None]
+        if self.damping is not None:
+            C, dC = self.damping(y)
+            qd = q[:, 3:]
+            F -= np.einsum("nij,nj->ni", C, qd)
+            J[:, :, 0] -= np.einsum("nij,nj->ni", dC, qd)
+            J[:, :, 3:] = -C
+        return F, J, G[:, 3]
+
+    def _messages(self, q, codes, inside, hmin, speed_rad_s, phi, rho) -> tuple[str, ...]:
+        msgs = [""] * q.shape[0]
+        out = np.flatnonzero(~inside)
+        if out.size:
+            dcodes, dmsgs = self.domain.check(q[out], speed_rad_s)
+            for k, i in enumerate(out):
+                if dcodes[k] != OK:
+                    msgs[i] = dmsgs[k]
+                else:  # inside the barrel, beyond the grid's tilt fraction
+                    msgs[i] = (
+                        f"outside the interpolator's grid: tilt {phi[i]:.3e} rad > "
+                        f"{rho[i]:.3e} rad ({self.grid.tilt_fraction:.0%} of the barrel's "
+                        f"limit at y = {q[i, 0] * 1e6:.1f} µm)"
+                    )
+        film = np.flatnonzero(codes == FILM)
+        text = ("interpolated minimum film %.2f µm <= failure threshold "
+                f"{self.domain.h_min_m * 1e6:.2f} µm")  # fmt: skip
+        for i, h in zip(film.tolist(), (hmin[film] * 1e6).tolist(), strict=True):
+            msgs[i] = text % h
+        return tuple(msgs)
+
+
+# ------------------------------------------------------------------------------ files
+def default_path(spec) -> Path:
+    """``surrogates/interpolator.npz`` beside the bearing file."""
+    from solver.paths import default_model_path
+
+    base = Path(spec.source).parent if spec.source else default_model_path()
+    return base / "surrogates" / FILE_NAME
+
+
+def sidecar_path(path: str | Path) -> Path:
+    """The human-readable copy of the metadata beside the npz (``.json``)."""
+    return Path(path).with_suffix(".json")
+
+
+def write_interpolator(path: str | Path, arrays: dict[str, np.ndarray], meta: dict) -> Path:
+    """Write the npz (arrays + metadata JSON) atomically, and the JSON sidecar."""
+    import os
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(meta, indent=1, sort_keys=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, metadata=np.array(text), **arrays)
+    os.replace(tmp, path)
+    sidecar_path(path).write_text(text + "\n")
+    return path
+
+
+def read_interpolator(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Arrays and metadata of an interpolator file."""
+    path = Path(path)
+    if not path.is_file():
+        raise InterpolatorError(
+            f"{path}: no interpolator file; build one with "
+            "`python -m solver.forces.interpolator build` (docs/interpolator.md)"
+        )
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays.pop("metadata")))
+    if meta.get("format") != FORMAT or meta.get("version") != VERSION:
+        raise InterpolatorError(
+            f"{path}: format {meta.get('format')!r} version {meta.get('version')!r}, "
+            f"expected {FORMAT!r} {VERSION}"
+        )
+    return arrays, meta
+
+
+def bearing_sha256(spec) -> str:
+    """sha256 of the bearing file's bytes (``spec.source``)."""
+    from solver.doe.dataset import file_sha256
+
+    if not spec.source:
+        raise InterpolatorError("the bearing spec has no source file (spec.source is empty), "
+                                "so the grid's bearing cannot be verified; load it with "
+                                "load_thrust_bearing")  # fmt: skip
+    return file_sha256(spec.source)
+
+
+def check_bearing(spec, meta: dict, where: str | Path) -> None:
+    """Refuse a grid made for another bearing file or other solver settings."""
+    from solver.doe.dataset import solver_settings
+
+    stored = meta.get("bearing", {})
+    current = bearing_sha256(spec)
+    if stored.get("sha256") != current:
+        raise InterpolatorError(
+            f"{where} was built for the bearing file {stored.get('path')} (sha256 "
+            f"{stored.get('sha256')}), not for {spec.source} (sha256 {current}); build a grid "
+            "for this bearing: python -m solver.forces.interpolator build (docs/interpolator.md)"
+        )
+    built, now = meta.get("solver"), solver_settings(spec)
+    if built is not None and built != now:
+        diff = sorted(k for k in set(built) | set(now) if built.get(k) != now.get(k))
+        raise InterpolatorError(
+            f"{where} was built with other solver settings than this bearing spec's ("
+            + ", ".join(f"{k}: {built.get(k)} vs {now.get(k)}" for k in diff)
+            + ")"
+        )
+
+
+def from_arrays(spec, arrays: dict[str, np.ndarray], meta: dict, *,
+                damping: bool = True) -> InterpolatorForceModel:  # fmt: skip
+    """The model of a file's arrays and metadata for ``spec`` (no bearing check)."""
+    grid = BarrelGrid.from_dict(meta["grid"])
+    speed = float(meta["speed_rad_s"])
+    fit = None
+    if damping:
+        fit = DampingFit(arrays["damping_y_m"], arrays["damping_C"], grid.half_clearance_m)
+    r = meta["rate_limits"]
+    dom = BarrelDomain.of(spec, y_max_m=grid.y_max_m, ydot_max_m_s=float(r["ydot_m_s"]),
+                          tilt_rate_max_rad_s=float(r["tilt_rate_rad_s"]),
+                          speed_min_rad_s=speed, speed_max_rad_s=speed)  # fmt: skip
+    return InterpolatorForceModel(grid, arrays["static_values"], speed, fit, dom, meta,
+                                  limit=bool(meta["scheme"]["limiter"]))  # fmt: skip
+
+
+def load(spec, path: str | Path | None = None, damping: bool = True) -> InterpolatorForceModel:
+    """The interpolator for the bearing ``spec`` (default: ``surrogates/interpolator.npz``
+    beside the bearing file); ``damping=False``: the undamped model F = F_static.
+
+    Raises :class:`InterpolatorError` for a missing file or a grid made for another bearing
+    file (both sha256 named) or other solver settings."""
+    path = Path(path) if path is not None else default_path(spec)
+    arrays, meta = read_interpolator(path)
+    check_bearing(spec, meta, path)
+    if tuple(meta.get("outputs", ())) != FORCES or tuple(meta.get("states", ())) != STATE:
+        raise InterpolatorError(f"{path}: outputs {meta.get('outputs')} / states "
+                                f"{meta.get('states')}, expected {FORCES} / {STATE}")  # fmt: skip
+    return from_arrays(spec, arrays, meta, damping=damping)
+
+
+def main(argv=None) -> int:
+    """``python -m solver.forces.interpolator build ...`` (see :mod:`._interp_build`)."""
+    from solver.forces._interp_build import main as build_main
+
+    return build_main(argv)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
+
+
+__all__ = [
+    "BarrelGrid",
+    "DampingFit",
+    "InterpolatorError",
+    "InterpolatorForceModel",
+    "load",
+]

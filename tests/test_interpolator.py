@@ -1,0 +1,256 @@
+"""The ``interpolator`` force model (issue 10, SPEC §7.2): its kernel on known functions
+(exactness, measured order of convergence, monotonicity), the shipped grid against fresh
+Reynolds states, the force protocol's contract, the analytic Jacobian, the build."""
+
+from __future__ import annotations
+
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from solver.forces import ForceModel, fd_jacobian, fd_steps, make_force_model
+from solver.forces import _interp_kernel as kernel
+from solver.forces.interpolator import InterpolatorError, default_path, load
+from solver.paths import default_model_path
+from solver.status import Status
+from solver.thrust import evaluate_many, load_thrust_bearing, static_equilibrium
+
+SPEED = 3600 * math.pi / 30
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return load_thrust_bearing(default_model_path())
+
+
+@pytest.fixture(scope="module")
+def model(spec):
+    return load(spec)
+
+
+# ------------------------------------------------------------------------------- kernel
+def _interpolate(f, n0, n1, n2, x, *, limit=(False, False)):
+    """Interpolant of f(u0, u1, α) on [0, 1]² × [0, 2π) with (n0, n1, n2) nodes, at the
+    points x (N, 3); returns values (N,) and gradients (3, N) per unit of x."""
+    u0 = np.linspace(0, 1, n0)[:, None, None]
+    u1 = np.linspace(0, 1, n1)[None, :, None]
+    al = (2 * np.pi * np.arange(n2) / n2)[None, None, :]
+    F = f(u0, u1, al)[..., None]
+    P = kernel.cell_coefficients(kernel.node_data(F, limit=limit)).reshape(-1, 1, 64)
+    i0, t0 = kernel.locate(x[:, 0] * (n0 - 1), n0)
+    i1, t1 = kernel.locate(x[:, 1] * (n1 - 1), n1)
+    i2, t2 = kernel.locate(x[:, 2] * n2 / (2 * np.pi), n2, periodic=True)
+    v, g = kernel.evaluate_cells(P, (i0 * (n1 - 1) + i1) * n2 + i2, t0, t1, t2, gradient=True)
+    scale = np.array([n0 - 1, n1 - 1, n2 / (2 * np.pi)])[:, None]
+    return v[:, 0], g[:, :, 0] * scale
+
+
+def _points(n=3000, seed=1):
+    r = np.random.default_rng(seed)
+    return np.column_stack([r.uniform(0, 1, n), r.uniform(0, 1, n), r.uniform(0, 2 * np.pi, n)])
+
+
+def _smooth(u, v, a):  # extrema along every axis
+    return np.exp(0.7 * u) * (1 + v * np.cos(a) + 0.5 * v**2 * np.sin(2 * a)) + np.sin(2 * u + v)
+
+
+def _smooth_du(u, v, a):
+    return 0.7 * np.exp(0.7 * u) * (1 + v * np.cos(a) + 0.5 * v**2 * np.sin(2 * a)) + 2 * np.cos(
+        2 * u + v)  # fmt: skip
+
+
+def test_kernel_reproduces_tensor_cubics_exactly():
+    """Cubic Hermite with fourth-order node derivatives is exact for cubics along the
+    bounded axes (and for a constant along the periodic one)."""
+    f = lambda u, v, a: 1 + 2 * u - u**2 + 0.5 * u**3 * v - v**3 + u * v + 0 * a  # noqa: E731
+    x = _points(500)
+    v, g = _interpolate(f, 5, 4, 6, x)
+    np.testing.assert_allclose(v, f(x[:, 0], x[:, 1], x[:, 2]), atol=1e-12)
+    np.testing.assert_allclose(g[0], 2 - 2 * x[:, 0] + 1.5 * x[:, 0] ** 2 * x[:, 1] + x[:, 1],
+                               atol=1e-11)  # fmt: skip
+    np.testing.assert_allclose(g[2], 0.0, atol=1e-11)
+
+
+def test_kernel_converges_at_fourth_order():
+    x = _points()
+    hs, err, gerr = [], [], []
+    for n in (6, 11, 21):
+        v, g = _interpolate(_smooth, n, n, 2 * (n - 1), x)
+        hs.append(1.0 / (n - 1))
+        err.append(np.abs(v - _smooth(*x.T)).max())
+        gerr.append(np.abs(g[0] - _smooth_du(*x.T)).max())
+    order = np.polyfit(np.log(hs), np.log(err), 1)[0]
+    gorder = np.polyfit(np.log(hs), np.log(gerr), 1)[0]
+    assert order > 3.9, order  # theory 4 (measured 4.6 on these grids)
+    assert gorder > 2.9, gorder  # theory 3, one order per derivative (measured 4.3)
+
+
+def test_limiter_keeps_a_steep_profile_monotone_and_smooth_data_at_fourth_order():
+    x = np.column_stack([np.linspace(0, 1, 4001), np.full(4001, 0.3), np.zeros(4001)])
+    step = lambda u, v, a: np.tanh(40 * (u - 0.5)) + 0 * v + 0 * a  # noqa: E731
+    free, _ = _interpolate(step, 9, 3, 4, x)
+    limited, _ = _interpolate(step, 9, 3, 4, x, limit=(True, True))
+    assert free.max() > 1.05  # the unlimited cubic overshoots the step
+    assert np.all(np.diff(limited) >= -1e-12) and limited.max() <= 1 + 1e-12
+    # on a smooth strictly monotone function the limiter is inactive as h -> 0
+    mono = lambda u, v, a: np.exp(u) * (2 + v + v**2) * (1.5 + np.cos(a))  # noqa: E731
+    pts = _points()
+    errs = [np.abs(_interpolate(mono, n, n, 2 * (n - 1), pts, limit=(True, True))[0]
+                   - mono(*pts.T)).max() for n in (6, 11, 21)]  # fmt: skip
+    assert np.polyfit(np.log([5, 10, 20]), np.log(errs), 1)[0] < -3.9
+
+
+# ------------------------------------------------------------------- against Reynolds
+def _fresh_states(model, n, seed, *, rates=False):
+    """Random states inside the grid, not on its nodes (|y| ≤ 150 µm)."""
+    r = np.random.default_rng(seed)
+    y = r.uniform(-150e-6, 150e-6, n)
+    phi = model.grid.tilt_radius_rad(y) * np.sqrt(r.uniform(0, 0.8, n))
+    al = r.uniform(0, 2 * np.pi, n)
+    q = np.zeros((n, 6))
+    q[:, 0], q[:, 1], q[:, 2] = y, phi * np.cos(al), phi * np.sin(al)
+    if rates:
+        q[:, 3] = r.uniform(-0.05, 0.05, n)
+        q[:, 4:] = r.uniform(-0.02, 0.02, (n, 2))
+    return q
+
+
+def test_shipped_grid_matches_fresh_reynolds_states(spec, model):
+    q = _fresh_states(model, 8, seed=7)
+    ref = evaluate_many(spec, q, SPEED)
+    ok = ~ref.failed
+    assert ok.sum() >= 5
+    fb = model.evaluate(q[ok], SPEED)
+    # measured: ~1e-4 relative at such states; a wrong cell, axis or sign is off by ≫ 1 %
+    scale = np.abs(ref.forces[ok]) + np.array([100.0, 10.0, 10.0])
+    assert np.all(np.abs(fb.forces - ref.forces[ok]) < 2e-3 * scale)
+
+
+def test_damping_term_approximates_reynolds_at_small_rates(spec, model):
+    """F_static − C(y) q̇ against Reynolds at small rates about aligned states: the rate
+    part (F − F(q̇ = 0)) within 5 % (the fit is the zero-tilt linearization)."""
+    q = np.zeros((3, 6))
+    q[:, 0] = [-90e-6, 0.0, 110e-6]
+    q[:, 3:] = [[0.02, 0.0, 0.0], [0.0, 0.01, -0.01], [-0.01, 0.005, 0.0]]
+    still = q.copy()
+    still[:, 3:] = 0.0
+    ref = evaluate_many(spec, np.vstack([q, still]), SPEED).forces
+    d_ref = ref[:3] - ref[3:]
+    d_int = model.evaluate(q, SPEED).forces - model.evaluate(still, SPEED).forces
+    big = np.abs(d_ref) > 0.05 * np.abs(d_ref).max(axis=1, keepdims=True)
+    assert np.all(np.abs(d_int - d_ref)[big] < 0.05 * np.abs(d_ref)[big])
+
+
+def test_axial_equilibrium_on_the_interpolator_is_reynolds(spec, model):
+    from solver.forces.statics import axial_equilibrium
+
+    for load_n, tilt in ((-100e3, 0.0), (0.0, 1e-4)):
+        r = static_equilibrium(spec, load_n, SPEED, tilt)
+        i = axial_equilibrium(model, spec, load_n, SPEED, tilt)
+        assert i.status is Status.OK
+        assert abs(i.y_m - r.y_m) < 0.1e-6  # SPEC target 2 µm; measured < 1 nm
+
+
+# ------------------------------------------------------------------------- contract
+def test_contract_shapes_order_statuses(spec, model):
+    assert isinstance(model, ForceModel) and model.name == "interpolator"
+    assert model.analytic_jacobian
+    inside = _fresh_states(model, 4, seed=3, rates=True)
+    y = 100e-6
+    rho_barrel = (0.5 * spec.clearance_m - y - spec.failure_film_m) / spec.collar_outer_radius_m
+    q = np.vstack([
+        inside,
+        [170e-6, 0, 0, 0, 0, 0],  # beyond |y| = 160 µm
+        [y, 0.99 * rho_barrel, 0, 0, 0, 0],  # in the barrel, beyond the grid's tilt
+        [0, 0, 0, 0.5, 0, 0],  # ydot beyond the fit's range
+    ])  # fmt: skip
+    fb = model.evaluate(q, SPEED, jacobian=True)
+    assert fb.forces.shape == (7, 3) and fb.jacobian.shape == (7, 3, 6)
+    assert fb.codes.shape == (7,) and len(fb.messages) == 7 and fb.min_film_m.shape == (7,)
+    assert fb.ok[:4].all() and not fb.ok[4:].any()
+    assert all(fb.status[i] is Status.OUTSIDE_DOMAIN for i in (4, 5, 6))
+    assert "160" in fb.messages[4] and "grid" in fb.messages[5] and "ydot" in fb.messages[6]
+    assert np.isnan(fb.forces[4:]).all()
+    one = model.evaluate(inside[0], SPEED, jacobian=True)  # a single (6,) state
+    np.testing.assert_allclose(one.forces[0], fb.forces[0], rtol=1e-12)
+    np.testing.assert_allclose(one.jacobian[0], fb.jacobian[0], rtol=1e-10, atol=1e-9)
+    # the orders of solver.collar: a positive θ gives a negative M_x, a higher y less F_y
+    a = model.evaluate([[0, 1e-4, 0], [1e-6, 0, 0], [0, 0, 0]], SPEED).forces
+    assert a[0, 1] < 0 and a[1, 0] < a[2, 0] and abs(a[0, 2]) < abs(a[0, 1])
+    # another speed: every row flagged, never extrapolated
+    other = model.evaluate(inside, 0.9 * SPEED)
+    assert not other.ok.any() and np.isnan(other.forces).all()
+    assert "speed" in other.messages[0]
+    # a thin interpolated film is flagged as Reynolds flags it (forces kept)
+    thin = model.evaluate([[-40e-6, 0.99 * model.grid.tilt_radius_rad(40e-6), 0]], SPEED)
+    assert thin.status[0] is Status.FILM_FAILURE and np.isfinite(thin.forces).all()
+    assert thin.min_film_m[0] <= spec.failure_film_m and "film" in thin.messages[0]
+
+
+def test_damping_off_has_no_rate_dependence(spec, model):
+    undamped = make_force_model("interpolator", spec, damping=False)
+    q = _fresh_states(model, 5, seed=4, rates=True)
+    still = q.copy()
+    still[:, 3:] = 0.0
+    fb = undamped.evaluate(q, SPEED, jacobian=True)
+    np.testing.assert_array_equal(fb.forces, undamped.evaluate(still, SPEED).forces)
+    np.testing.assert_array_equal(fb.jacobian[:, :, 3:], 0.0)
+    np.testing.assert_array_equal(model.evaluate(still, SPEED).forces, fb.forces)
+    assert not np.allclose(model.evaluate(q, SPEED).forces, fb.forces)
+
+
+def test_grid_of_another_bearing_is_refused(spec, tmp_path):
+    text = open(spec.source).read()
+    other = tmp_path / "thrust_bearing.toml"
+    other.write_text(text + "\n# a changed file\n")
+    with pytest.raises(InterpolatorError) as err:
+        load(load_thrust_bearing(other), default_path(spec))
+    from solver.doe.dataset import file_sha256
+
+    assert file_sha256(spec.source) in str(err.value) and file_sha256(other) in str(err.value)
+
+
+def test_analytic_jacobian_matches_finite_differences_of_the_model(model):
+    q = _fresh_states(model, 40, seed=5, rates=True)
+    q = np.vstack([q, [[-50e-6, 0, 0, 0.1, 0.01, -0.02], [1e-7, 2e-9, 0, 0, 0, 0],
+                       [-1e-7, 3e-5, -4e-5, 0, 0, 0.1]]])  # fmt: skip
+    fb = model.evaluate(q, SPEED, jacobian=True)
+    keep = fb.ok
+    steps = 0.1 * fd_steps(model.grid.collar_radius_m)
+    J, codes, _ = fd_jacobian(model, q[keep], SPEED, steps)
+    good = codes == 0
+    Ja = fb.jacobian[keep][good]
+    scale = np.abs(Ja).max(axis=2, keepdims=True)
+    assert good.sum() > 30
+    assert np.abs(Ja - J[good]).max() < 1e-3 * scale.max()
+    assert np.all(np.abs(Ja - J[good]) <= 2e-3 * scale)
+
+
+# ---------------------------------------------------------------------------- build
+def test_tiny_build_is_the_reynolds_solver_at_its_nodes(spec, tmp_path, capsys):
+    """The documented command, in-process on a tiny grid (one worker: no cluster)."""
+    from solver.doe.dataset import file_sha256
+    from solver.forces.interpolator import main
+
+    bearing = tmp_path / "thrust_bearing.toml"
+    shutil.copy(spec.source, bearing)
+    out = tmp_path / "tiny.npz"
+    argv = ["build", "--model", str(bearing), "--out", str(out), "--grid", "5", "3", "4",
+            "--damping-nodes", "5", "--workers", "1", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    assert "45 Reynolds states and 5 linearizations" in capsys.readouterr().out
+    assert not (tmp_path / "tiny.npz.parts").exists()
+    tiny_spec = load_thrust_bearing(bearing)
+    m = load(tiny_spec, out)
+    meta = m.metadata
+    assert meta["bearing"]["sha256"] == file_sha256(bearing)
+    assert meta["grid"]["grid"] == [5, 3, 4] and meta["speed_rpm"] == pytest.approx(3600)
+    assert meta["command"] == "python -m solver.forces.interpolator " + " ".join(argv)
+    lo, hi = meta["damping"]["load_range_n"]
+    assert lo < -200e3 and hi > 50e3  # the load path contains −200 … +50 kN
+    node = m.grid.node_states()[1, 1, 1, 1]  # y = +80 µm, half the tilt limit, α = π/2
+    ref = evaluate_many(tiny_spec, node[None, :], SPEED).forces[0]
+    np.testing.assert_allclose(m.evaluate(node, SPEED).forces[0], ref, rtol=1e-9, atol=1e-6)
+    assert main(["build", "--grid", "4", "3", "4", "--out", str(out)]) == 2  # NY must be odd
