@@ -1,8 +1,9 @@
 """Benchmark of the ``similarity`` force model (issue 10): ``python benchmarks/similarity.py``.
 
-Prints medians on one core: one state per call, batches of 10 000 states (forces, and
-forces with the analytic Jacobian), the time to load the shipped tables, and the machine's
-load (``os.getloadavg``: on a shared machine the numbers scale with it). With
+Prints medians (wall clock and this thread's CPU time) on one core: one state per call,
+batches of 10 000 states (forces, and forces with the analytic Jacobian), the time to load
+the shipped tables, and the machine's load (``os.getloadavg``: on a shared machine the wall
+times scale with it; the CPU times much less). With
 ``--accuracy N`` also the accuracy against the Reynolds solver on N independent random
 barrel states (``solver.forces.report``: errors relative to each output's range over the
 set; ``|y| > 130 µm`` separately) at 3600 and 3000 rpm.
@@ -25,15 +26,18 @@ from solver.thrust import load_thrust_bearing
 OMEGA = 3600 * 2 * math.pi / 60
 
 
-def median_time(fn, repeat: int, warmup: int = 1) -> float:
+def median_time(fn, repeat: int, warmup: int = 1) -> tuple[float, float]:
+    """Median wall and CPU seconds of ``fn`` (CPU: this thread's, which on a shared machine
+    leaves out the time other processes held the core)."""
     for _ in range(warmup):
         fn()
-    ts = []
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
+        cpu.append(time.thread_time() - c0)
+        wall.append(time.perf_counter() - t0)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def barrel_states(spec, n: int, seed: int = 0) -> np.ndarray:
@@ -52,20 +56,26 @@ def barrel_states(spec, n: int, seed: int = 0) -> np.ndarray:
     return out[:n]
 
 
-def cost(model, states) -> list[tuple[str, float]]:
-    singles = [median_time(lambda q=q: model.evaluate(q, OMEGA), 5) for q in states[:200]]
+def cost(model, states) -> list[tuple[str, float, float]]:
+    """(what, wall s, CPU s) per state, medians."""
+
+    def per_state(calls):
+        wall, cpu = zip(*calls, strict=True)
+        return statistics.median(wall), statistics.median(cpu)
+
     big = np.resize(states, (10_000, 6))
-    batch = median_time(lambda: model.evaluate(big, OMEGA), 5) / len(big)
-    batch_j = median_time(lambda: model.evaluate(big, OMEGA, jacobian=True), 3) / len(big)
-    single_j = statistics.median(
-        median_time(lambda q=q: model.evaluate(q, OMEGA, jacobian=True), 5) for q in states[:50]
-    )
-    return [
-        ("one state per call", statistics.median(singles)),
-        ("one state per call, with Jacobian", single_j),
-        ("batch of 10 000, per state", batch),
-        ("batch of 10 000 with Jacobian, per state", batch_j),
-    ]
+    rows = [
+        ("one state per call", *per_state(
+            median_time(lambda q=q: model.evaluate(q, OMEGA), 3) for q in states[:300])),
+        ("one state per call, with Jacobian", *per_state(
+            median_time(lambda q=q: model.evaluate(q, OMEGA, jacobian=True), 3)
+            for q in states[:100])),
+    ]  # fmt: skip
+    for name, jac, rep in (("batch of 10 000, per state", False, 7),
+                           ("batch of 10 000 with Jacobian, per state", True, 3)):  # fmt: skip
+        w, c = median_time(lambda jac=jac: model.evaluate(big, OMEGA, jacobian=jac), rep)
+        rows.append((name, w / len(big), c / len(big)))
+    return rows
 
 
 def main(argv=None) -> None:
@@ -81,10 +91,15 @@ def main(argv=None) -> None:
     t_load = time.perf_counter() - t0
     states = barrel_states(spec, 2000)
     print(f"load average (1 min) {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(f"{'similarity force model, 3600 rpm':44s} {'median':>12s}")
-    print(f"{'load the shipped tables (first evaluation)':44s} {t_load * 1e3:9.1f} ms")
-    for name, sec in cost(model, states):
-        print(f"{name:44s} {sec * 1e6:9.2f} µs")
+    a, b = np.ones((4, 29, 1)), np.ones((4, 29, 1))
+    ref = median_time(lambda: [a + b for _ in range(1000)], 5)[1] / 1000
+    print(f"reference: one numpy add of two (4, 29, 1) arrays: {ref * 1e6:.2f} µs CPU "
+          "(how fast this machine runs numpy calls right now)")  # fmt: skip
+    print(f"{'similarity force model, 3600 rpm':44s} {'wall':>10s} {'CPU':>10s}")
+    print(f"{'load the shipped tables (first evaluation)':44s} {t_load * 1e3:7.1f} ms")
+    for name, wall, cpu in cost(model, states):
+        print(f"{name:44s} {wall * 1e6:7.2f} µs {cpu * 1e6:7.2f} µs")
+    print(f"load average (1 min) {os.getloadavg()[0]:.2f}")
     if args.accuracy:
         from solver.forces.report import accuracy, reynolds_test_set
 
@@ -92,7 +107,7 @@ def main(argv=None) -> None:
             ts = reynolds_test_set(spec, rpm * math.pi / 30, args.accuracy, 20261216 + rpm,
                                    workers=args.workers)  # fmt: skip
             a = accuracy(model, ts)
-            pct = lambda v: " ".join(f"{x * 100:7.4f}" for x in v)  # noqa: E731
+            pct = lambda v: " ".join(f"{x * 100:9.2e}" for x in v)  # noqa: E731
             print(f"\naccuracy at {rpm} rpm: {a.n_scored} states scored, {a.n_flagged} flagged "
                   f"by the model where Reynolds is ok; % of each output's range "
                   f"(F_y M_x M_z)")  # fmt: skip

@@ -4,6 +4,7 @@ tables, and the model keeps the force-model contract."""
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 
@@ -231,3 +232,28 @@ def test_batches_and_single_states_agree(spec, shipped):
         if one.ok[0]:
             np.testing.assert_allclose(one.forces[0], big.forces[i], rtol=1e-6, atol=1e-6)
             np.testing.assert_allclose(one.jacobian[0], big.jacobian[i], rtol=1e-6, atol=1e-3)
+
+
+def test_one_matrix_product_gives_the_table_variables(shipped):
+    """The model's variables (a linear map probed from film.pad_planes) are pad_variables'."""
+    q = _states(np.random.default_rng(4), 6, rates=0.2)
+    pads = shipped._pads
+    h_p, x = pads.variables(q, OMEGA)
+    h_ref, x_ref = pad_variables(pads.r_m, pads.r_o, pads.planes(q), OMEGA)
+    np.testing.assert_allclose(h_p, h_ref, rtol=1e-12)
+    np.testing.assert_allclose(x, x_ref, rtol=1e-9, atol=1e-12)
+
+
+def test_build_command_is_reproducible(spec, tmp_path, capsys):
+    from solver.forces.similarity import main
+
+    paths = [tmp_path / "a.npz", tmp_path / "b.npz"]
+    for p in paths:
+        assert main(["build", "--out", str(p), "--resolution", "3,2,2,2"]) == 0
+    assert "pad solves" in capsys.readouterr().out
+    a, b = (load(spec, path=p) for p in paths)
+    for ta, tb in zip(a.tables, b.tables, strict=True):
+        np.testing.assert_array_equal(ta.values, tb.values)  # deterministic
+    meta = json.loads(paths[0].with_suffix(".json").read_text())
+    assert meta["bearing_sha256"] == bearing_hash(spec) == a.metadata["bearing_sha256"]
+    assert meta["resolution"] == [3, 2, 2, 2] and "build" in meta["command"]

@@ -199,12 +199,13 @@ class TableSet:
         self.P = P
         self._pad_index = np.arange(P)[:, None]
 
-    def interpolate(self, x: np.ndarray, outputs, *, gradient: bool = False):
+    def interpolate(self, x: np.ndarray, outputs, *, gradient: int = 0):
         """Values at ``x`` (4, P, N) (table variable, pad, state).
 
-        Returns ``(values (K, P, N), inside (4, P, N) bool, grad (K, 4, P, N) or None)``;
-        ``grad`` is ∂value/∂x of the interpolant (constant on each simplex). A point outside
-        an axis is clamped into the edge cell (``inside`` False: callers flag it)."""
+        Returns ``(values (K, P, N), inside, grad)``: ``inside`` (4, P, N) bool, or None when
+        every point is inside the tables (a point outside an axis is clamped into the edge
+        cell: callers flag it); ``grad`` (gradient, 4, P, N) is ∂value/∂x of the
+        interpolant (constant on each simplex) for the first ``gradient`` outputs, or None."""
         x = x.astype(np.float32)
         u = (np.arcsinh(x * self.inv_scale) - self.v_lo) * self.inv_dv
         j = np.fmax(np.fmin(u, self.j_max), np.float32(0.0)).astype(np.intp)  # NaN -> a cell
@@ -212,47 +213,47 @@ class TableSet:
         t = (x - self.nodes[kn]) * self.inv_width[kn]
         # inside the tables <=> 0 <= t <= 1 in the (clamped) cell; the bounds decide the rest
         if t.min() >= 0.0 and t.max() <= 1.0:
-            inside = np.ones(x.shape, bool)
+            inside = None  # every point inside its cell: inside the tables
         else:
             inside = (x >= self.lo) & (x <= self.hi)
         base = self.tab_off + (j * self.stride).sum(axis=0)
         if base.size <= SMALL_BATCH:  # few points: one argsort beats the network's 25 calls
             order = np.argsort(-t, axis=0)
-            pad = self._pad_index
-            ts = list(t[order, pad, np.arange(base.shape[1])])
-            ss = list(self.stride[order, pad, 0])
-            ids = list(order)
+            rows = np.arange(base.shape[1])
+            ts = t[order, self._pad_index, rows]
+            ss = self.stride[order, self._pad_index, 0]
         else:
-            ts = list(t)
-            ss = list(self.stride)  # (P, 1) each; (P, N) after the first swap
+            tl, sl = list(t), list(self.stride)  # strides (P, 1); (P, N) after a swap
             ids = [np.full(base.shape, k, np.intp) for k in range(4)] if gradient else None
             for a, b in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):  # sorting network
-                swap = ts[a] < ts[b]
-                ts[a], ts[b] = np.maximum(ts[a], ts[b]), np.minimum(ts[a], ts[b])
-                ss[a], ss[b] = np.where(swap, ss[b], ss[a]), np.where(swap, ss[a], ss[b])
+                swap = tl[a] < tl[b]
+                tl[a], tl[b] = np.maximum(tl[a], tl[b]), np.minimum(tl[a], tl[b])
+                sl[a], sl[b] = np.where(swap, sl[b], sl[a]), np.where(swap, sl[a], sl[b])
                 if gradient:
                     ids[a], ids[b] = (np.where(swap, ids[b], ids[a]),
                                       np.where(swap, ids[a], ids[b]))  # fmt: skip
-        corners = np.empty((5,) + base.shape, np.intp)
+            ts, ss = np.stack(tl), np.stack(sl)
+            order = np.stack(ids) if gradient else None
+        corners = np.empty((5,) + base.shape, np.intp)  # c_k: the k largest axes stepped
         corners[0] = base
+        np.cumsum(ss, axis=0, out=corners[1:])
+        corners[1:] += base
         w = np.empty((5,) + base.shape, np.float32)
         np.subtract(np.float32(1.0), ts[0], out=w[0])
-        for k in range(4):
-            np.add(corners[k], ss[k], out=corners[k + 1])
-            if k < 3:
-                np.subtract(ts[k], ts[k + 1], out=w[k + 1])
+        np.subtract(ts[:-1], ts[1:], out=w[1:4])
         w[4] = ts[3]
         G = np.empty((len(outputs),) + corners.shape, np.float32)
         for i, k in enumerate(outputs):
-            np.take(self.values[k], corners, out=G[i])
+            self.values[k].take(corners, out=G[i])
         vals = np.einsum("kcpn,cpn->kpn", G, w).astype(float)
         grad = None
-        if gradient:
-            order = np.stack(ids)  # axis at each rank
-            grad = np.zeros((len(G), 4) + base.shape)
-            for k in range(len(G)):
-                np.put_along_axis(grad[k], order, (G[k, 1:] - G[k, :-1]).astype(float), axis=0)
-            grad *= self.inv_width[kn][None].astype(float)
+        if gradient:  # d value / d t of the axis at rank r is G[c_(r+1)] - G[c_r]
+            rows = np.arange(base.shape[1])
+            n_g = int(gradient)
+            grad = np.empty((n_g, 4) + base.shape)
+            for k in range(n_g):
+                grad[k][order, self._pad_index, rows] = G[k, 1:] - G[k, :-1]
+            grad *= self.inv_width[kn]
         return vals, inside, grad
 
 

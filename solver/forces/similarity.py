@@ -12,20 +12,25 @@ function of four numbers (:mod:`solver.forces._similarity_table`)
 
 times the load scale ``μ_ref Ω r_o⁴ / h_p²`` (``h_p`` the pivot film, ``μ_ref`` the mid-arc
 viscosity of the spec's fixed viscosity profile). The model tabulates load, radial moment,
-minimum film and tilt per pad shape (direct, reverse) on a 4-D grid, interpolates
-multilinearly and sums the 29 pads with :func:`solver.thrust.film.collar_loads`: every
+minimum film and tilt per pad shape (direct, reverse) on a 4-D grid, interpolates piecewise
+linearly (Kuhn simplices) and sums the 29 pads (:func:`solver.thrust.film.collar_loads`,
+as a probed linear map): every
 speed and every barrel state, clearance ends included, at table accuracy, with an analytic
 Jacobian (of the interpolant).
 
 Outcomes per row: ``outside_domain`` outside the barrel, at a speed ≤ 0, or where a table
 variable leaves its table (the message names it; no extrapolation); ``film_failure`` where
-a pad's minimum film is at or below the failure film; ``not_converged`` in a table cell
-where the pad solver found no tilt equilibrium. Forces are NaN on every flagged row.
+a pad's minimum film is at or below the failure film; ``not_converged`` where a pad is
+nearer to table nodes without a tilt equilibrium than to solved ones. Forces are NaN on
+every flagged row. Unloaded (fully cavitated) pads report the film at the pad solver's
+start tilt, as the solver keeps it (docs/similarity.md).
 
 Build the tables (deterministic; progress on stderr)::
 
-    python -m solver.forces.similarity build [--out PATH] [--resolution 32,48,9,15]
+    python -m solver.forces.similarity build [--out PATH] [--resolution 28,48,7,13]
         [--min-speed-rpm 1800] [--workers 1] [--model DIR_OR_TOML]
+
+(about 4 minutes on 2 processes)
 
 writes ``assets/w501d/surrogates/similarity.npz`` (float32 tables, metadata JSON inside)
 and ``similarity.json`` (the same metadata, for reading).
@@ -66,7 +71,6 @@ from solver.forces._similarity_table import (
     PadTable,
     TableSet,
     load_scale,
-    pad_variables,
     start_tilt_min_film,
 )
 from solver.forces.base import FILM, NOT_CONVERGED, OK, OUTSIDE, BarrelDomain, ForceBatch
@@ -130,6 +134,34 @@ class _Pads:
             self.load_map[off : off + sd.n_pads] = np.stack(film.collar_loads(sd, e, z, z), 1)
             self.moment_map[off : off + sd.n_pads] = np.stack(film.collar_loads(sd, z, e, z), 1)
             off += sd.n_pads
+        self.force_map = np.vstack([self.load_map, self.moment_map])  # (2P, 3)
+        self.pair = np.stack([np.ones_like(self.r_o), self.r_o])  # (2, P, 1): W, ∫pξ scales
+
+        # table variables: (h_p, g_xi r_o, ḣ_p, ġ_xi r_o, ġ_eta r_o) are linear in the planes
+        z, one = np.zeros(self.P), np.ones(self.P)
+        r_m, r_o = self.r_m[:, 0], self.r_o[:, 0]
+        comb = np.array([
+            [one, r_m, z, z, z, z],  # h_p = h0 + g_xi r_m
+            [z, r_o, z, z, z, z],  # g_xi r_o
+            [z, z, z, one, r_m, z],  # ḣ_p = ḣ0 + ġ_xi r_m
+            [z, z, z, z, r_o, z],  # ġ_xi r_o
+            [z, z, z, z, z, r_o],  # ġ_eta r_o
+        ])  # (5, 6 planes, P)  # fmt: skip
+        self.var0 = np.einsum("vjp,jp->vp", comb, pl[:, 0, :])[:, :, None]
+        lin = np.einsum("vjp,jkp->vkp", comb, self.dplane)  # (5, 6 states, P)
+        self.var_map = lin.transpose(0, 2, 1).reshape(5 * self.P, 6)
+        # Jacobian: ∂F/∂q = Σ_(plane, pad) ∂(W, S_xi)/∂plane · ∂plane/∂q · (load, moment) maps
+        B = np.stack([np.einsum("jkp,pi->jpki", self.dplane, m)
+                      for m in (self.load_map, self.moment_map)])  # fmt: skip
+        self.jac_map = B.reshape(2 * 6 * self.P, 6 * 3)
+
+    def variables(self, q: np.ndarray, speed: float):
+        """Pivot films (P, N) and table variables (4, P, N) of states (N, 6) (the same as
+        :func:`pad_variables` of the planes, in one matrix product)."""
+        v = (self.var_map @ q.T).reshape(5, self.P, q.shape[0]) + self.var0
+        x = v[1:] * (1.0 / v[0])
+        x[1:] *= 1.0 / speed
+        return v[0], x
 
     def planes(self, q: np.ndarray) -> np.ndarray:
         """Pad planes ``(h0, g_xi, g_eta, ḣ0, ġ_xi, ġ_eta)`` (6, P, N) of states (N, 6)."""
@@ -161,20 +193,25 @@ class SimilarityForceModel:
         return _Pads(self.spec, self.start_tilt_factor)
 
     @cached_property
+    def _limits(self) -> np.ndarray:
+        """|state| limits of the barrel (its film condition is checked apart)."""
+        d = self.domain
+        return np.array([d.y_max_m, np.inf, np.inf, d.ydot_max_m_s, d.tilt_rate_max_rad_s,
+                         d.tilt_rate_max_rad_s])  # fmt: skip
+
+    @cached_property
     def _set(self) -> TableSet:
         return TableSet(self.tables, self._pads.table)
 
     # ------------------------------------------------------------------------- pads
     def _lookup(self, q, speed, outputs, gradient):
-        """Planes (6, P, N), pivot films (P, N), table variables (4, P, N) and the
-        interpolant's values (K, P, N), inside mask (4, P, N) and gradient at the states."""
-        pads = self._pads
-        planes = pads.planes(q)
-        h_p, x = pad_variables(pads.r_m, pads.r_o, planes, speed)
+        """Pivot films (P, N), table variables (4, P, N) and the interpolant's values
+        (K, P, N), inside mask (4, P, N) and gradient at the states."""
+        h_p, x = self._pads.variables(q, speed)
         vals, inside, grad = self._set.interpolate(x, outputs, gradient=gradient)
-        return planes, h_p, x, vals, inside, grad
+        return h_p, x, vals, inside, grad
 
-    def _min_film(self, planes, h_p, load, film_ratio, *, every_pad: bool = False):
+    def _min_film(self, q, h_p, load, film_ratio, *, every_pad: bool = False):
         """Pad minimum films (P, N): the table's for loaded pads; for unloaded ones (fully
         cavitated: no tilt equilibrium) the film at the pad solver's start tilt, which the
         Reynolds solver keeps for them (it depends on g_eta, not a table variable).
@@ -186,12 +223,13 @@ class SimilarityForceModel:
         if not unloaded.any():
             return h
         pads = self._pads
+        planes = pads.planes(q)
         if h.size <= SMALL_BATCH:  # a few states: every pad's start film, row by row
             g = planes[2] + pads.b0 * h_p / pads.r_o
             f = (planes[1][..., None] * pads.cos_rows[:, None, :]
                  + g[..., None] * pads.sin_rows[:, None, :]).min(axis=-1)  # fmt: skip
             start = planes[0] + np.where(f < 0, pads.r_o, pads.r_i) * f
-            if (start[unloaded] > H_FLOOR_FRACTION * h_p[unloaded]).all():
+            if ((start > H_FLOOR_FRACTION * h_p) | ~unloaded).all():
                 return np.where(unloaded, start, h)
             need = unloaded  # a start tilt outside the solver's bracket: the general path
         elif every_pad:
@@ -214,12 +252,12 @@ class SimilarityForceModel:
     def _outside_rows(self, q):
         """Rows the barrel check flags (fast screen, then the domain's own messages)."""
         d = self.domain
-        maybe = ((np.abs(q[:, 0]) > d.y_max_m) | (d.edge_film_m(q) <= d.h_min_m)
-                 | (np.abs(q[:, 3]) > d.ydot_max_m_s)
-                 | (np.abs(q[:, 4:6]).max(axis=1) > d.tilt_rate_max_rad_s))  # fmt: skip
+        a = np.abs(q)
+        edge = d.half_clearance_m - a[:, 0] - d.collar_radius_m * np.hypot(q[:, 1], q[:, 2])
+        maybe = (a > self._limits).any(axis=1) | (edge <= d.h_min_m)
+        if not maybe.any():
+            return (), ()
         rows = np.flatnonzero(maybe)
-        if rows.size == 0:
-            return rows, ()
         codes, msgs = d.check(q[rows], 1.0)
         keep = codes != OK
         return rows[keep], tuple(m for m, k in zip(msgs, keep, strict=True) if k)
@@ -234,14 +272,13 @@ class SimilarityForceModel:
             J = np.full((N, 3, 6), np.nan) if jacobian else None
             return ForceBatch(nan, np.full(N, OUTSIDE, np.int8), (msg,) * N,
                               {"evaluations": N}, J, np.full(N, np.nan))  # fmt: skip
-        planes, h_p, x, vals, inside, grad = self._lookup(
-            q, speed, (LOAD, MOMENT, MIN_FILM, EQUILIBRIUM), jacobian)  # fmt: skip
+        h_p, x, vals, inside, grad = self._lookup(
+            q, speed, (LOAD, MOMENT, MIN_FILM, EQUILIBRIUM), 2 if jacobian else 0)  # fmt: skip
         pads = self._pads
         S = load_scale(pads.r_o, self.mu_ref_pa_s, speed, h_p)
-        W = S * vals[0]
-        s_xi = (S * pads.r_o) * vals[1]
-        F = W.T @ pads.load_map + s_xi.T @ pads.moment_map
-        h = self._min_film(planes, h_p, vals[0], vals[2])
+        # (W, ∫pξ) = S (w̃, r_o s̃); forces through the stacked maps of film.collar_loads
+        F = (vals[:2] * (S * pads.pair)).reshape(2 * pads.P, N).T @ pads.force_map
+        h = self._min_film(q, h_p, vals[0], vals[2])
         k_min = np.argmin(h, axis=0)
         hmin = h[k_min, np.arange(N)]
 
@@ -250,23 +287,29 @@ class SimilarityForceModel:
         rows, texts = self._outside_rows(q)
         for i, m in zip(rows, texts, strict=True):
             codes[i], msgs[i] = OUTSIDE, m
-        for i in np.flatnonzero(~inside.all(axis=(0, 1)) & (codes == OK)):
-            codes[i], msgs[i] = OUTSIDE, self._outside_message(x[..., i], inside[..., i])
+        if inside is not None:
+            for i in np.flatnonzero(~inside.all(axis=(0, 1)) & (codes == OK)):
+                codes[i], msgs[i] = OUTSIDE, self._outside_message(x[..., i], inside[..., i])
         h_fail = self.spec.failure_film_m
-        for i in np.flatnonzero((codes == OK) & (hmin <= h_fail)):
-            codes[i] = FILM
-            msgs[i] = (f"minimum film {hmin[i] * 1e6:.2f} µm <= failure threshold "
-                       f"{h_fail * 1e6:.2f} µm (pad {self._pad_name(int(k_min[i]))})")  # fmt: skip
+        thin = hmin <= h_fail
+        if thin.any():
+            for i in np.flatnonzero(thin & (codes == OK)):
+                pad = self._pad_name(int(k_min[i]))
+                codes[i] = FILM
+                msgs[i] = (f"minimum film {hmin[i] * 1e6:.2f} µm <= failure threshold "
+                           f"{h_fail * 1e6:.2f} µm (pad {pad})")  # fmt: skip
         no_eq = (vals[3] < MIN_EQUILIBRIUM_WEIGHT).any(axis=0)
-        for i in np.flatnonzero((codes == OK) & no_eq):
-            codes[i] = NOT_CONVERGED
-            msgs[i] = ("a pad is nearer to table nodes without a tilt equilibrium than to "
-                       "nodes with one (the pad solver found none there)")  # fmt: skip
+        if no_eq.any():
+            for i in np.flatnonzero(no_eq & (codes == OK)):
+                codes[i] = NOT_CONVERGED
+                msgs[i] = ("a pad is nearer to table nodes without a tilt equilibrium than "
+                           "to nodes with one (the pad solver found none there)")  # fmt: skip
         J = self._jacobian(h_p, x, vals, grad, S, speed) if jacobian else None
         bad = codes != OK
-        F[bad] = np.nan
-        if J is not None:
-            J[bad] = np.nan
+        if bad.any():
+            F[bad] = np.nan
+            if J is not None:
+                J[bad] = np.nan
         counters = {"evaluations": N, "table_lookups": N * pads.P}
         return ForceBatch(F, codes, tuple(msgs), counters, J, hmin)
 
@@ -288,7 +331,7 @@ class SimilarityForceModel:
         tilt absorbs it), then the two linear maps of :class:`_Pads`."""
         pads = self._pads
         r_m, r_o = pads.r_m, pads.r_o
-        g = grad[:2]  # (2 [load, moment], 4, P, N)
+        g = grad  # (2 [load, moment], 4, P, N)
         scale = np.stack([S, S * r_o])  # (2, P, N)
         inv_h = 1.0 / h_p
         d_h = scale * (-2.0 * vals[:2] - np.einsum("kpn,jkpn->jpn", x, g)) * inv_h
@@ -301,10 +344,9 @@ class SimilarityForceModel:
             r_m * d_hd + scale * g[:, 2] * (r_o * inv_h / speed),  # g_xidot
             scale * g[:, 3] * (r_o * inv_h / speed),  # g_etadot
         ])  # (6 planes, 2, P, N)  # fmt: skip
-        A = pads.dplane  # (6 planes, 6 states, P)
-        return np.einsum("pi,jpn,jkp->nik", pads.load_map, d[:, 0], A, optimize=True) + np.einsum(
-            "pi,jpn,jkp->nik", pads.moment_map, d[:, 1], A, optimize=True
-        )
+        N = h_p.shape[1]
+        d = d.transpose(1, 0, 2, 3).reshape(2 * 6 * pads.P, N)  # (load|moment, plane, pad)
+        return (d.T @ pads.jac_map).reshape(N, 6, 3).transpose(0, 2, 1)
 
     def pad_results(self, states, speed_rad_s: float) -> PadResults:
         """Per-pad tilt (rad), load (N), minimum and pivot film (m) from the tables (no
@@ -312,13 +354,12 @@ class SimilarityForceModel:
         pad reports the pad solver's start tilt ``b0 h_p / r_o``."""
         q = as_states(states)
         speed = float(speed_rad_s)
-        planes, h_p, _, vals, _, _ = self._lookup(q, speed, (LOAD, MIN_FILM, TILT,
-                                                              EQUILIBRIUM), False)  # fmt: skip
+        h_p, _, vals, _, _ = self._lookup(q, speed, (LOAD, MIN_FILM, TILT, EQUILIBRIUM), 0)
         pads = self._pads
         load = load_scale(pads.r_o, self.mu_ref_pa_s, speed, h_p) * vals[0]
-        tilt = vals[2] * h_p / pads.r_o - planes[2]
+        tilt = vals[2] * h_p / pads.r_o - pads.planes(q)[2]
         tilt = np.where(vals[0] <= 0.0, pads.b0 * h_p / pads.r_o, tilt)
-        hmin = self._min_film(planes, h_p, vals[0], vals[1], every_pad=True)
+        hmin = self._min_film(q, h_p, vals[0], vals[1], every_pad=True)
         bad = vals[3] < MIN_EQUILIBRIUM_WEIGHT
         for a in (tilt, load, hmin):
             a[bad] = np.nan

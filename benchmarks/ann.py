@@ -1,0 +1,194 @@
+"""Cost and accuracy of the ``ann`` collar-force model (SPEC §7.3, issue 10).
+
+    python benchmarks/ann.py [--path NET.npz] [--repeats 7] [--accuracy TEST.npz]
+
+Cost: medians over ``--repeats`` timings of ``AnnForceModel.evaluate`` (the whole protocol
+call: domain checks, ForceBatch) for one state and for batches of 10 000 states, with and
+without the analytic Jacobian, and of the bare numpy forward pass of one state. Targets
+(issue 10): <= 50 µs per single state, <= 2 µs per state in batches of 10 000.
+
+Accuracy (``--accuracy``, an ``ssv dataset`` file of Reynolds states, e.g. the uniform
+``random:N`` test set of docs/ann.md): per output, the error relative to that output's
+range over the set's ok rows (the issue's metric; targets median <= 0.5 %, p95 <= 2 %),
+and relative to the 5–95 percentile range (a scale set by typical states rather than by the
+few wall-squeeze extremes), over the whole barrel and for |y| > 130 µm; and the absolute
+errors at moderate states (|y| <= 100 µm, slow rates), the net's error floor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from solver.cli.common import format_table  # noqa: E402
+from solver.forces.ann import load  # noqa: E402
+from solver.paths import default_model_path  # noqa: E402
+from solver.thrust import load_thrust_bearing  # noqa: E402
+
+BATCH = 10_000
+Y_ENDS_M = 130e-6  # the reference's weak zone: |y| beyond this
+
+
+def _median_time(fn, number: int, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times)
+
+
+def states_in_domain(model, n: int, seed: int = 0) -> np.ndarray:
+    """n uniform states inside the model's domain (rejection from its training box)."""
+    rng = np.random.default_rng(seed)
+    speed = model.x_lo[6] if model.speed_input else model.domain.speed_min_rad_s
+    out = []
+    while sum(len(o) for o in out) < n:
+        q = rng.uniform(model.x_lo[:6], model.x_hi[:6], (4 * n, 6))
+        out.append(q[model.check(q, speed)[0] == 0])
+    return np.concatenate(out)[:n]
+
+
+def cost_rows(model, speed: float, repeats: int) -> list[list]:
+    one = states_in_domain(model, 1)
+    batch = states_in_domain(model, BATCH, seed=1)
+    x1 = model._inputs(one, speed)[0]
+    rows = []
+    for label, fn, number, per in (
+        ("numpy forward, 1 state", lambda: model.physical.forward(x1), 2000, 1),
+        ("evaluate, 1 state", lambda: model.evaluate(one, speed), 2000, 1),
+        (
+            "evaluate + Jacobian, 1 state",
+            lambda: model.evaluate(one, speed, jacobian=True),
+            1000,
+            1,
+        ),
+        (f"evaluate, batch of {BATCH}", lambda: model.evaluate(batch, speed), 3, BATCH),
+        (
+            f"evaluate + Jacobian, batch of {BATCH}",
+            lambda: model.evaluate(batch, speed, jacobian=True),
+            2,
+            BATCH,
+        ),
+    ):
+        t = _median_time(fn, number, repeats)
+        rows.append([label, t * 1e6 / per, t * 1e3])
+    return rows
+
+
+def accuracy(model, test_path: Path, spec) -> tuple[list[list], dict]:
+    """Error table rows and a JSON-able summary against a Reynolds test dataset."""
+    from solver.doe.dataset import read_dataset
+
+    ds = read_dataset(test_path, spec).training()
+    speeds = np.unique(ds.speed_rad_s)
+    F_ann = np.full_like(ds.forces, np.nan)
+    flagged = 0
+    for w in speeds:
+        rows = ds.speed_rad_s == w
+        fb = model.evaluate(ds.states[rows], float(w))
+        F_ann[rows] = fb.forces
+        flagged += int(np.count_nonzero(~fb.ok))
+    ok = np.isfinite(F_ann).all(axis=1)
+    F, A, q = ds.forces[ok], F_ann[ok], ds.states[ok]
+    err = np.abs(A - F)
+    scales = {
+        "range": np.ptp(F, axis=0),
+        "p5-p95": np.diff(np.percentile(F, [5, 95], axis=0), axis=0)[0],
+    }
+    ends = np.abs(q[:, 0]) > Y_ENDS_M
+    table, summary = (
+        [],
+        {"rows": int(ok.sum()), "flagged_outside": flagged, "rows_ends": int(ends.sum())},
+    )
+    for sname, scale in scales.items():
+        e = err / scale
+        for subset, m in (("barrel", np.ones(len(e), bool)), ("|y|>130um", ends)):
+            med = 100 * np.median(e[m], axis=0)
+            p95 = 100 * np.percentile(e[m], 95, axis=0)
+            mx = 100 * e[m].max(axis=0)
+            for j, name in enumerate(("F_y", "M_x", "M_z")):
+                table.append([sname, subset, name, int(m.sum()), med[j], p95[j], mx[j]])
+            summary[f"{sname}/{subset}"] = {
+                "median_pct": med.tolist(),
+                "p95_pct": p95.tolist(),
+                "max_pct": mx.tolist(),
+            }
+    # absolute errors at moderate states (|y| <= 100 µm, slow rates): the error floor
+    central = (
+        (np.abs(q[:, 0]) <= 100e-6)
+        & (np.abs(q[:, 3]) <= 0.1)
+        & (np.abs(q[:, 4:6]).max(axis=1) <= 0.075)
+    )
+    absolute = []
+    for j, name in enumerate(("F_y (N)", "M_x (N m)", "M_z (N m)")):
+        e = err[central, j]
+        absolute.append([name, int(central.sum()), np.median(np.abs(F[central, j])),
+                         np.median(e), np.percentile(e, 95), e.max()])  # fmt: skip
+    summary["absolute_central"] = absolute
+    return table, summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--path", type=Path, default=None, help="weights file (default: shipped)")
+    p.add_argument("--model", type=Path, default=default_model_path())
+    p.add_argument("--repeats", type=int, default=7)
+    p.add_argument(
+        "--accuracy",
+        type=Path,
+        default=None,
+        metavar="TEST.npz",
+        help="an ssv dataset of Reynolds states to compare against",
+    )
+    p.add_argument("--no-cost", action="store_true", help="skip the timings")
+    args = p.parse_args(argv)
+    spec = load_thrust_bearing(args.model / "thrust_bearing.toml")
+    model = load(spec, path=args.path)
+    speed = model.domain.speed_min_rad_s
+    arch = ",".join(map(str, model.network.hidden))
+    print(
+        f"ann {arch} ({model.network.n_parameters} parameters), "
+        f"{model.output_transform} outputs; load {os.getloadavg()[0]:.2f} "
+        f"on {os.cpu_count()} cores"
+    )
+    if not args.no_cost:
+        print(
+            format_table(
+                ["call", "µs per state", "ms per call"],
+                cost_rows(model, speed, args.repeats),
+                floatfmt=".3g",
+            )
+        )
+    if args.accuracy is not None:
+        table, summary = accuracy(model, args.accuracy, spec)
+        print(
+            f"\naccuracy against {args.accuracy}: {summary['rows']} ok rows "
+            f"({summary['rows_ends']} with |y| > 130 µm), {summary['flagged_outside']} "
+            "flagged outside the ann's domain"
+        )
+        print(
+            format_table(
+                ["error / scale", "subset", "output", "rows", "median %", "p95 %", "max %"],
+                table,
+                floatfmt=".3g",
+            )
+        )
+        print("\nabsolute errors at moderate states (|y| <= 100 µm, |ydot| <= 0.1 m/s, tilt "
+              "rates <= 0.075 rad/s)")  # fmt: skip
+        print(format_table(["output", "rows", "median |F|", "median error", "p95 error",
+                            "max error"], summary["absolute_central"], floatfmt=".3g"))  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,189 @@
+"""``ssv train``: train the ``ann`` collar-force surrogate on an ``ssv dataset`` file.
+
+    ssv train --dataset FILE [--arch 60,60] [--speed-input] [--seed S] [--max-epochs N]
+              [--patience P] [--optimizer lbfgs|adam] [--threads T] [--out PATH] [--json]
+
+Writes the weights (``.npz``) and the JSON sidecar (``docs/ann.md``) and prints the MSEs.
+torch is imported only here, inside the handler (``pip install torch==2.13.0``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from solver.cli.common import add_model_arg, emit_json, format_table, model_path
+
+
+def _arch(text: str) -> tuple[int, ...]:
+    try:
+        units = tuple(int(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--arch takes hidden units like 60,60: {text!r}"
+        ) from None
+    if not units or min(units) < 1:
+        raise argparse.ArgumentTypeError(f"--arch needs positive unit counts: {text!r}")
+    return units
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from solver.forces.ann import OUTPUT_TRANSFORMS
+    from solver.forces.ann_train import OPTIMIZERS, TrainConfig
+
+    d = TrainConfig()
+    p = sub.add_parser(
+        "train",
+        help="train the ann collar-force surrogate on a dataset (needs torch)",
+        description="Train a tanh feed-forward network (the 'ann' force model, SPEC 7.3) "
+        "on the ok rows of an ssv-dataset file: inputs and outputs scaled to [-1, 1], "
+        "0.80/0.15/0.05 split, MSE, early stopping. Writes OUT (.npz weights) and its JSON "
+        "sidecar (docs/ann.md). Needs torch (pip install torch==2.13.0); inference does not.",
+    )
+    p.add_argument(
+        "--dataset",
+        type=Path,
+        required=True,
+        action="append",
+        help="ssv-dataset file (ssv dataset); repeat to train on several (their ok rows "
+        "together, e.g. a Latin hypercube and an ends-dense design)",
+    )
+    p.add_argument(
+        "--arch",
+        type=_arch,
+        default=d.hidden,
+        metavar="H1,H2,...",
+        help=f"hidden units per layer (default {','.join(map(str, d.hidden))})",
+    )
+    p.add_argument(
+        "--speed-input",
+        action="store_true",
+        help="the speed is a 7th input (a dataset over a speed range)",
+    )
+    p.add_argument("--seed", type=int, default=d.seed, help=f"split and init seed ({d.seed})")
+    p.add_argument(
+        "--max-epochs", type=int, default=d.max_epochs, help=f"epoch limit (default {d.max_epochs})"
+    )
+    p.add_argument(
+        "--patience",
+        type=int,
+        default=d.patience,
+        help=f"early stopping: epochs without a better validation MSE (default {d.patience})",
+    )
+    p.add_argument(
+        "--optimizer",
+        choices=OPTIMIZERS,
+        default=d.optimizer,
+        help=f"lbfgs: full-batch, one iteration per epoch; adam: mini-batches "
+        f"(default {d.optimizer})",
+    )
+    p.add_argument(
+        "--output-transform",
+        choices=OUTPUT_TRANSFORMS,
+        default=d.output_transform,
+        help="what the net learns per output before the [-1, 1] scaling: asinh(F/c), "
+        "c the median |F| (default), or F itself (linear, the reference's)",
+    )
+    p.add_argument(
+        "--threads", type=int, default=d.threads, help=f"torch threads (default {d.threads})"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="weights file to write, .npz (default: surrogates/ann.npz beside the "
+        "model's bearing file); the sidecar is the same name with .json",
+    )
+    p.add_argument(
+        "--progress", action="store_true", help="print the MSEs every 50 epochs (stderr)"
+    )
+    add_model_arg(p)
+    p.add_argument("--json", action="store_true", help="print the sidecar as JSON")
+    p.set_defaults(func=run)
+
+
+def _spec(args):
+    from solver.cli.thrust import _thrust_file
+    from solver.thrust import load_thrust_bearing
+
+    return load_thrust_bearing(_thrust_file(model_path(args)))
+
+
+def run(args: argparse.Namespace) -> int:
+    from solver.forces.ann import default_path, sidecar_path
+    from solver.forces.ann_train import TrainConfig, train_from_dataset
+
+    spec = _spec(args)
+    out = args.out if args.out is not None else default_path(spec)
+    config = TrainConfig(
+        hidden=args.arch,
+        seed=args.seed,
+        max_epochs=args.max_epochs,
+        patience=args.patience,
+        optimizer=args.optimizer,
+        threads=args.threads,
+        output_transform=args.output_transform,
+    )
+
+    def progress(e: int, tr: float, va: float) -> None:
+        if e % 50 == 0 or e == 1:
+            print(f"epoch {e:6d}  train {tr:.3e}  val {va:.3e}", file=sys.stderr, flush=True)
+
+    res, side = train_from_dataset(
+        args.dataset,
+        spec,
+        out,
+        config,
+        speed_input=args.speed_input,
+        command=_command_of(args, out),
+        on_epoch=progress if args.progress else None,
+    )
+    if args.json:
+        emit_json({**side, "out": str(out), "sidecar": str(sidecar_path(out))})
+        return 0
+    tr = side["training"]
+    print(
+        f"ann {','.join(map(str, res.network.hidden))}: {res.network.n_parameters} parameters, "
+        f"{side['dataset']['training_rows']} training rows of {side['dataset']['rows']} "
+        f"({', '.join(map(str, args.dataset))})"
+    )
+    rows = [[k, tr["sizes"][k], res.mse[k]] for k in ("train", "val", "test")]
+    print(format_table(["split", "rows", "MSE (scaled)"], rows, floatfmt=".3e"))
+    print(
+        f"epochs {res.epochs} (best {res.best_epoch}, stopped: {res.stopped}), "
+        f"{res.seconds:.1f} s, {args.optimizer}, seed {args.seed}"
+    )
+    print(f"wrote {out} and {sidecar_path(out)}")
+    return 0
+
+
+def _command_of(args: argparse.Namespace, out: Path) -> str:
+    """The command line that reproduces this training, every option explicit."""
+    parts = ["ssv", "train"]
+    for d in args.dataset:
+        parts += ["--dataset", str(d)]
+    parts += [
+        "--arch",
+        ",".join(map(str, args.arch)),
+        "--seed",
+        str(args.seed),
+        "--max-epochs",
+        str(args.max_epochs),
+        "--patience",
+        str(args.patience),
+        "--optimizer",
+        args.optimizer,
+        "--output-transform",
+        args.output_transform,
+        "--threads",
+        str(args.threads),
+        "--out",
+        str(out),
+    ]
+    if args.speed_input:
+        parts.append("--speed-input")
+    if args.model is not None:
+        parts += ["--model", str(args.model)]
+    return shlex.join(parts)
