@@ -3,8 +3,10 @@ imports torch, and only when a training starts (``pip install torch==2.13.0``, o
 ``ann`` extra).
 
 The recipe of the reference study, as data (:class:`TrainConfig`): a tanh multilayer
-perceptron (:class:`solver.forces.ann.Network`), inputs and outputs scaled to [−1, 1] from
-the ranges of the dataset's ``ok`` rows, a seeded random 0.80/0.15/0.05 split into
+perceptron (:class:`solver.forces.ann.Network`), inputs scaled to [−1, 1] from the ranges
+of the dataset's ``ok`` rows, the outputs transformed (``asinh(F/c)`` by default, ``linear``
+the reference's; :data:`solver.forces.ann.OUTPUT_TRANSFORMS`) and scaled to [−1, 1] from
+their training ranges, a seeded random 0.80/0.15/0.05 split into
 training, validation and test rows, the mean squared error of the scaled outputs, and
 early stopping: training stops once the validation MSE has not improved for ``patience``
 epochs (the reference: 100) and the weights of the best validation epoch are kept.
@@ -13,8 +15,8 @@ Optimizers (:data:`OPTIMIZERS`): ``lbfgs`` (default) — full-batch L-BFGS (scip
 L-BFGS-B on torch's gradients; Nocedal & Wright 2006, alg. 7.5), one iteration per epoch:
 a second-order-like method for a small smooth net on exact (noise-free) samples, as the
 reference's Levenberg–Marquardt; ``adam`` — mini-batch Adam (Kingma & Ba 2015), one pass
-per epoch (the study in docs/ann.md compares them). Everything
-runs in float64 on the CPU with a fixed thread count, so a seed reproduces the weights.
+per epoch (the study in docs/ann.md compares them). Everything runs in float64 on the CPU
+with a fixed thread count, so a seed reproduces the weights.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from solver.forces.ann import (
 
 TORCH_PIN = "torch==2.13.0"
 OPTIMIZERS = ("lbfgs", "adam")
-#: L-BFGS: curvature pairs kept (torch's default 100 costs memory only).
+#: L-BFGS: curvature pairs kept (scipy's ``maxcor``; its default is 10).
 LBFGS_HISTORY = 50
 #: Adam: mini-batch size and learning rate (Kingma & Ba's default rate).
 ADAM_BATCH = 256
