@@ -1,20 +1,25 @@
-"""Explorer frame rates and latencies with a connected headless Chromium.
+"""Explorer frame rates, latencies and idle CPU with a connected headless Chromium.
 
-    python benchmarks/explorer.py [--seconds 5] [--repeats 3]
+    python benchmarks/explorer.py [--seconds 5] [--repeats 3] [--sweep-points 26]
 
 Prints a table of medians over ``--repeats`` measurements:
 
-- page load: from ``page.goto`` to the server registering the client, and to every skinned
-  shaft part built in the browser (a fresh browser profile each time: a cold first visit);
+- page load *while the background sweeps run* (Campbell, then the 26-point load sweep):
+  from ``page.goto`` to the server registering the client, and to every skinned shaft part
+  built in the browser (a fresh browser profile each time: a cold first visit);
+- idle CPU: CPU time of the explorer process (all its threads) over ``--idle-seconds``
+  once the background work is done, with no browser connected, with a connected tab whose
+  animation is paused, and for reference with one tab playing;
 - animation: frames pushed by the server per second (bone poses of the skinned shaft + disk
-  poses, each frame inside ``server.atomic()``), the time one frame takes to build and
+  poses, each frame inside ``client.atomic()``), the time one frame takes to build and
   queue, the animation frames *received* by the browser per second (bone-pose messages per
   bone, counted in the page as the websocket worker hands them over), the frames *drawn*
   (browser render frames at which the applied shaft pose changed) and the browser's own
   render rate (software WebGL here: the client, not the server, limits what is seen);
 - load slider: from a key press in the browser to the server holding the value, to the
-  server having applied the recomputed coupled point (debounce + computation), and to the
-  browser showing the new point's status line (the new modes are on the page).
+  page showing the busy state ("computing …"), to the server having applied the recomputed
+  coupled point (debounce + computation), and to the browser showing the new point's status
+  line (the new modes are on the page).
 
 The end-to-end test (``tests/test_explorer_e2e.py``) checks correctness only; these
 numbers are measured here.
@@ -32,7 +37,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from explorer import headless  # noqa: E402
-from explorer.app import DEBOUNCE_S, ExplorerApp  # noqa: E402
+from explorer.app import ExplorerApp  # noqa: E402
+from explorer.session import DEBOUNCE_S  # noqa: E402
 from solver.cli.common import format_table  # noqa: E402
 from solver.paths import default_model_path  # noqa: E402
 
@@ -60,6 +66,13 @@ JS_COUNT_RECEIVED = """(() => {
   };
 })();"""
 JS_RECEIVED = "() => Object.assign({}, window.__ssvRx)"
+# Resolves (wall-clock ms) when the page first shows the busy state: a mutation observer, so
+# that watching does not load the page's main thread the way polling innerText would
+JS_WATCH_BUSY = """() => { window.__ssvBusy = new Promise((res) => {
+  const seen = () => document.body.textContent.includes("computing");
+  const obs = new MutationObserver(() => { if (seen()) { obs.disconnect(); res(Date.now()); } });
+  obs.observe(document.body, {subtree: true, childList: true, characterData: true});
+}); }"""
 # True once every named skinned mesh is in the scene tree and built (its bones claimed)
 JS_SHAFT_BUILT = """(names) => {
   const tree = window.__viserSceneTree?.getState() ?? {};
@@ -100,11 +113,12 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
     shaft = [f"/rotor/{p.name}" for p in app.geom.shaft]
     t_connect: list[float] = []
     app.server.on_client_connect(lambda _c: t_connect.append(time.perf_counter()))
-    to_client, to_scene = [], []
+    to_client, to_scene, busy = [], [], 0
     for _ in range(repeats):
         ctx, page = headless.launch(pw, VIEWPORT)
         try:
             n0 = len(t_connect)
+            busy += not app.background.idle()
             t0 = time.perf_counter()
             page.goto(app.url, wait_until="commit", timeout=TIMEOUT_S * 1e3)
             page.wait_for_function(JS_SHAFT_BUILT, arg=shaft, polling=10, timeout=TIMEOUT_S * 1e3)
@@ -114,22 +128,30 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
         finally:
             ctx.close()
         _wait(lambda: not app.server.get_clients(), "the client to leave")
+    note = f"cold profile; sweeps running in {busy}/{repeats}"
     return [
-        ["page load -> client on server", f"{_median(to_client):.2f}", "s", "cold profile"],
+        ["page load -> client on server", f"{_median(to_client):.2f}", "s", note],
         ["page load -> shaft in browser", f"{_median(to_scene):.2f}", "s", "skinned meshes built"],
     ]
 
 
-def _animation(app: ExplorerApp, page, seconds: float, repeats: int) -> list[list[str]]:
+def _cpu_seconds(seconds: float) -> float:
+    """CPU time of this process (every thread) per wall second, over ``seconds``."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    time.sleep(seconds)
+    return (time.process_time() - c0) / (time.perf_counter() - t0)
+
+
+def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[list[str]]:
     server_fps, push_ms, received_fps, drawn_fps, render_fps = [], [], [], [], []
     for _ in range(repeats):
         rx0 = page.evaluate(JS_RECEIVED)
-        f0, t0 = app.frames, time.perf_counter()
+        f0, t0 = s.frames, time.perf_counter()
         n_raf, n_changed = page.evaluate(JS_RENDER_WINDOW, int(seconds * 1000))
         dt = time.perf_counter() - t0
         rx1 = page.evaluate(JS_RECEIVED)
-        server_fps.append((app.frames - f0) / dt)
-        push_ms.append(1e3 * statistics.median(app.frame_push_s))
+        server_fps.append((s.frames - f0) / dt)
+        push_ms.append(1e3 * statistics.median(s.frame_push_s))
         received_fps.append(max(n - rx0.get(k, 0) for k, n in rx1.items()) / dt)
         drawn_fps.append(n_changed / seconds)
         render_fps.append(n_raf / seconds)
@@ -139,7 +161,7 @@ def _animation(app: ExplorerApp, page, seconds: float, repeats: int) -> list[lis
             "server frames pushed",
             f"{_median(server_fps):.1f}",
             "frames/s",
-            f"target {app.frame_rate_hz:g}",
+            f"target {app.animator.frame_rate_hz:g}",
         ],
         ["frame build + queue", f"{_median(push_ms):.2f}", "ms", f"{n_msgs} messages/frame"],
         [
@@ -163,56 +185,40 @@ def _animation(app: ExplorerApp, page, seconds: float, repeats: int) -> list[lis
     ]
 
 
-def _slider(app: ExplorerApp, page, repeats: int) -> list[list[str]]:
-    app.play.value = False
+def _slider(app: ExplorerApp, s, page, repeats: int) -> list[list[str]]:
+    s.set_play(False)
     time.sleep(0.5)
-    slider = page.get_by_role("slider").first
-    to_server, to_applied, to_browser, compute_s = [], [], [], []
+    slider = page.get_by_role("slider", name="Axial load (kN)", exact=True)
+    to_server, to_busy, to_applied, to_browser, compute_s = [], [], [], [], []
     for _ in range(repeats):
-        assert app.wait_idle(TIMEOUT_S)
-        v0, a0 = app.load_slider.value, app.applied
-        rpm = app.speed_rad_s * 60 / (2 * math.pi)
-        shown = f"{v0 - 1:.0f} kN, {rpm:.0f} rpm — y ="  # the status line of the new point
+        assert s.wait_idle(TIMEOUT_S)
+        v0, a0 = s.load_kn, s.applied
+        rpm = s.speed_rpm
+        shown = f"Showing {v0 - 1:.0f} kN, {rpm:.0f} rpm"  # the status line of the new point
         slider.focus()
+        page.evaluate(JS_WATCH_BUSY)
+        wall0 = time.time()
         t0 = time.perf_counter()
         slider.press("ArrowLeft")
-        _wait(lambda v0=v0: app.load_slider.value != v0, "the slider value on the server")
+        to_busy.append(page.evaluate("() => window.__ssvBusy") / 1e3 - wall0)
+        _wait(lambda v0=v0: s.load_kn != v0, "the slider value on the server")
         to_server.append(time.perf_counter() - t0)
-        _wait(lambda a0=a0: app.applied > a0, "the recomputed point")
+        _wait(lambda a0=a0: s.applied > a0, "the recomputed point")
         to_applied.append(time.perf_counter() - t0)
         page.wait_for_function(
-            "(s) => document.body.innerText.includes(s)",
-            arg=shown,
-            polling=10,
+            "(s) => document.body.innerText.includes(s)", arg=shown, polling=10,
             timeout=TIMEOUT_S * 1e3,
-        )
+        )  # fmt: skip
         to_browser.append(time.perf_counter() - t0)
-        compute_s.append(app.last_compute_s)
+        compute_s.append(s.shown.elapsed_s)
+    ms = lambda xs: f"{1e3 * _median(xs):.0f}"  # noqa: E731
+    sec = lambda xs: f"{_median(xs):.2f}"  # noqa: E731
     return [
-        [
-            "key press -> server value",
-            f"{1e3 * _median(to_server):.0f}",
-            "ms",
-            "websocket round trip",
-        ],
-        [
-            "key press -> point applied",
-            f"{_median(to_applied):.2f}",
-            "s",
-            f"debounce {DEBOUNCE_S} s + compute",
-        ],
-        [
-            "key press -> new modes shown",
-            f"{_median(to_browser):.2f}",
-            "s",
-            "status line in the browser",
-        ],
-        [
-            "coupled point compute",
-            f"{_median(compute_s):.2f}",
-            "s",
-            "equilibrium + K,C + 12 modes",
-        ],
+        ["key press -> server value", ms(to_server), "ms", "websocket round trip"],
+        ["key press -> busy shown", ms(to_busy), "ms", "'computing …' in the page"],
+        ["key press -> point applied", sec(to_applied), "s", f"debounce {DEBOUNCE_S} s + compute"],
+        ["key press -> new modes shown", sec(to_browser), "s", "status line in the browser"],
+        ["coupled point compute", sec(compute_s), "s", "equilibrium + K,C + 18 modes"],
     ]
 
 
@@ -220,6 +226,8 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=5.0, help="length of each frame-rate window")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--idle-seconds", type=float, default=10.0, help="idle CPU window")
+    ap.add_argument("--sweep-points", type=int, default=26, help="loads of the background sweep")
     args = ap.parse_args()
     if not headless.available():
         print(f"needs {headless.CHROMIUM} and the playwright package", file=sys.stderr)
@@ -227,23 +235,34 @@ def main() -> int:
     from playwright.sync_api import sync_playwright
 
     app = ExplorerApp(
-        default_model_path(), port=0, sweep_points=0, campbell_speeds=0, export_dir="/tmp/ssv-bench"
+        default_model_path(), port=0, sweep_points=args.sweep_points, export_dir="/tmp/ssv-bench"
     )
     rows = []
     try:
-        assert app.wait_idle(TIMEOUT_S)  # the coupled point at 0 kN
         with sync_playwright() as pw:
-            rows += _page_load(pw, app, args.repeats)
+            rows += _page_load(pw, app, args.repeats)  # while the sweeps run
+            assert app.wait_background(30 * TIMEOUT_S), "background sweeps"
+            window = f"process CPU over {args.idle_seconds:g} s"
+            cpu = 100 * _cpu_seconds(args.idle_seconds)
+            rows.append(["idle CPU, no client", f"{cpu:.1f}", "% of a core", window])
             ctx, page = headless.launch(pw, VIEWPORT)
             ctx.set_default_timeout(TIMEOUT_S * 1e3)
             try:
                 ctx.add_init_script(JS_COUNT_RECEIVED)
                 page.goto(app.url)
+                s = app.wait_session(timeout=TIMEOUT_S)
                 shaft = [f"/rotor/{p.name}" for p in app.geom.shaft]
                 page.wait_for_function(JS_SHAFT_BUILT, arg=shaft, polling=50)
+                assert s.wait_idle(TIMEOUT_S) and s.wait_plots(TIMEOUT_S)
                 time.sleep(2.0)  # let the first renders (shader compilation) pass
-                rows += _animation(app, page, args.seconds, args.repeats)
-                rows += _slider(app, page, args.repeats)
+                rows += _animation(app, s, page, args.seconds, args.repeats)
+                cpu = 100 * _cpu_seconds(args.idle_seconds)
+                rows.append(["CPU, one tab playing", f"{cpu:.1f}", "% of a core", "for reference"])
+                rows += _slider(app, s, page, args.repeats)
+                assert s.wait_idle(TIMEOUT_S) and s.wait_plots(TIMEOUT_S)
+                time.sleep(1.0)
+                cpu = 100 * _cpu_seconds(args.idle_seconds)
+                rows.append(["idle CPU, paused tab", f"{cpu:.1f}", "% of a core", window])
             finally:
                 ctx.close()
     finally:

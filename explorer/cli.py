@@ -47,7 +47,8 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "--export-dir",
         type=Path,
         default=DEFAULT_EXPORT_DIR,
-        help=f"folder for screenshots and exported data (default ./{DEFAULT_EXPORT_DIR})",
+        help="folder for the server copies of screenshots and exported data (each file also "
+        f"downloads in the browser; default ./{DEFAULT_EXPORT_DIR}, printed at start)",
     )
     p.add_argument(
         "--sweep-points",
@@ -70,6 +71,7 @@ def serve(args: argparse.Namespace, prog: str = PROG) -> int:
         sweep_points=args.sweep_points,
     )
     print(f"{prog}: {app.am.rotor.name}", flush=True)
+    print(f"{prog}: exports: server copies in {app.export_dir}", flush=True)
     print(f"{prog}: serving at {app.url}  (Ctrl-C to stop)", flush=True)
     app.serve_forever()
     print(f"{prog}: stopped", file=sys.stderr, flush=True)

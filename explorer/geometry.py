@@ -36,6 +36,11 @@ HOUSING_LENGTH_FACTOR = 0.9  # journal housing length / journal diameter
 DISK_MIN_RADIUS_FACTOR = 1.06  # a disk at least this much larger than the shaft under it
 COLLAR_THICKNESS_FRACTION = 0.3  # collar thickness / radius when no disk gives its mass
 PAD_ARC_SEGMENTS = 10  # facets along a pad's arc
+# Exploded bearing view: both pad rings are turned to face a camera on +x and set side by side
+# in front of the collar, where nothing else is drawn in that view.
+EXPLODE_GAP_FRACTION = 0.25  # gap between the two rings / the larger pad outer radius
+EXPLODE_STANDOFF_FRACTION = 0.5  # ring faces this many collar radii in front of the collar rim
+PRESSURE_LIFT_M = 1e-3  # pressure fields drawn this far in front of the pad faces
 DEFAULT_DENSITY = 7850.0  # kg/m^3, disks when the neighbouring element has no material
 
 REGION_COLOURS = {  # RGB by element label (first word matched); others get STEEL
@@ -453,6 +458,17 @@ class PadSideGeometry:
     thickness_m: float
     arc_rad: float
     pivot_fraction: float
+    rest_gap_m: float = 0.0  # film gap at the rest position (cl/2: collar centred)
+
+    def offset_for_gap(self, gap_m: np.ndarray | float) -> np.ndarray:
+        """Offsets (away from the collar) that put the pad faces ``gap_m`` from the collar
+        face at rest: a film drawn magnified is a pad drawn farther away."""
+        return np.asarray(gap_m, float) - self.rest_gap_m
+
+    @property
+    def face_normal(self) -> np.ndarray:
+        """Unit normal of the working faces, toward the collar (world, rest pose)."""
+        return np.array([0.0, -float(self.body_sign), 0.0])
 
     @property
     def tilt_sign(self) -> int:
@@ -471,9 +487,10 @@ class PadSideGeometry:
         pos[:, 1] = self.face_y_m + self.body_sign * offset_m
         return pos, wxyz
 
-    def pivot_lines(self, offset_m: float = 0.0) -> np.ndarray:
+    def pivot_lines(self, offset_m: np.ndarray | float = 0.0) -> np.ndarray:
         """(n, 2, 3) pivot lines on the pads' back faces (slightly proud of them)."""
-        y = self.face_y_m + self.body_sign * (offset_m + 1.02 * self.thickness_m)
+        off = np.broadcast_to(np.asarray(offset_m, float), (self.n_pads,))
+        y = self.face_y_m + self.body_sign * (off + 1.02 * self.thickness_m)
         c, s = np.cos(self.pivot_angles_rad), np.sin(self.pivot_angles_rad)
         r0, r1 = self.r_inner_m, self.r_outer_m
         p0 = np.stack([r0 * c, np.full_like(c, y), r0 * s], 1)
@@ -533,9 +550,53 @@ def pad_geometries(model: RotorModel, spec, collar: DiskGeometry) -> list[PadSid
                 thickness_m=side.thickness_m,
                 arc_rad=side.arc_rad,
                 pivot_fraction=f,
+                rest_gap_m=0.5 * spec.clearance_m,
             )
         )
     return out
+
+
+def exploded_frames(
+    pads: list[PadSideGeometry], collar_y_m: float, collar_radius_m: float
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``T_world_ring`` (wxyz (4,), position (3,)) of each pad ring in the exploded view.
+
+    Each ring turns about the vertical (z) axis so that its working face looks toward +x
+    (direct: +y → +x, reverse: −y → +x); the faces lie in the plane ``x = x_free``, in front
+    of the collar rim by ``EXPLODE_STANDOFF_FRACTION`` collar radii plus the pad thickness;
+    the direct ring sits toward −y and the reverse ring toward +y of the collar (their sides
+    of it), ``EXPLODE_GAP_FRACTION`` of the larger outer radius apart. A rigid motion of the
+    whole ring: tilts, films and pressure fields keep their meaning."""
+    if not pads:
+        return {}
+    r_max = max(s.r_outer_m for s in pads)
+    gap = EXPLODE_GAP_FRACTION * r_max
+    x_free = collar_radius_m * (1.0 + EXPLODE_STANDOFF_FRACTION) + max(s.thickness_m for s in pads)
+    out = {}
+    for s in pads:
+        wxyz = axis_angle((0.0, 0.0, 1.0), np.array(0.5 * np.pi * s.body_sign))
+        centre = np.array([x_free, collar_y_m + s.body_sign * (0.5 * gap + s.r_outer_m), 0.0])
+        position = centre - quat_rotate(wxyz, np.array([0.0, s.face_y_m, 0.0]))[0]
+        out[s.side] = (wxyz, position)
+    return out
+
+
+def pressure_field_local(
+    side: PadSideGeometry, r_m: np.ndarray, theta_rad: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) and two-sided faces (F, 3) of one pad's pressure field in the pad's
+    canonical frame (``transforms`` places it): the solver's node grid ``r_m`` (n_r+1,) ×
+    ``theta_rad`` (n_t+1,) from the leading edge, ``PRESSURE_LIFT_M`` in front of the face.
+    Vertex k of the grid is node ``(k // (n_r+1), k % (n_r+1))`` of the pressure field."""
+    a = side.pivot_fraction * side.arc_rad - np.asarray(theta_rad, float)  # from the pivot
+    R, A = np.meshgrid(np.asarray(r_m, float), a)  # (n_t+1, n_r+1)
+    lift = -side.body_sign * PRESSURE_LIFT_M
+    V = np.stack([R * np.cos(A), np.full_like(R, lift), R * np.sin(A)], -1).reshape(-1, 3)
+    nt, nr = R.shape
+    idx = np.arange(nt * nr).reshape(nt, nr)
+    quads = np.stack([idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]], -1).reshape(-1, 4)
+    tri = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    return V, np.concatenate([tri, tri[:, ::-1]])
 
 
 # ------------------------------------------------------------------------ the whole scene
@@ -569,6 +630,22 @@ class MachineGeometry:
     @property
     def disk_bones(self) -> np.ndarray:
         return self.stations.node_bone[[d.node for d in self.disks]]
+
+    def pad_slices(self) -> dict[str, slice]:
+        """Rows of each side in the solver's per-pad arrays (direct, then reverse)."""
+        out, i0 = {}, 0
+        for s in self.pads:
+            out[s.side] = slice(i0, i0 + s.n_pads)
+            i0 += s.n_pads
+        return out
+
+    def collar_parts(self) -> list[int]:
+        """Indices of the shaft parts that carry the collar's node (the thrust region)."""
+        c = self.collar
+        if c is None:
+            return []
+        b = self.stations.node_bone[c.node]
+        return [i for i, p in enumerate(self.shaft) if b in p.bones]
 
     def bounds(self) -> np.ndarray:
         """(2, 3) axis-aligned bounds of every drawn part in the rest pose."""

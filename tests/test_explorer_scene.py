@@ -231,3 +231,147 @@ def test_follow_mode_and_exports(w501d):
     e = json.loads(export.equilibrium_json(p))
     assert e["y_m"] is None and e["coupled"] is False
     assert AppModel(m, None, m.source).coupled is False
+
+
+# --------------------------------------------------------------- thrust bearing view
+
+
+def test_exploded_rings_face_the_camera_in_free_space(w501d):
+    """Each ring turns its working face toward +x and sits in front of the collar rim, the
+    direct ring toward -y and the reverse ring toward +y, apart from each other."""
+    m, _, g = w501d
+    y_c = m.node_y_m[m.collar_node]
+    frames = geometry.exploded_frames(g.pads, y_c, g.collar.radius_m)
+    spans = {}
+    for s in g.pads:
+        wxyz, t = frames[s.side]
+        n = geometry.quat_rotate(wxyz, s.face_normal)[0]
+        np.testing.assert_allclose(n, [1.0, 0.0, 0.0], atol=1e-12)
+        pos, q = s.transforms(np.zeros(s.n_pads))
+        V = np.concatenate(
+            [geometry.quat_rotate(np.repeat(q[k : k + 1], len(s.vertices), 0), s.vertices) + pos[k]
+             for k in range(s.n_pads)]
+        )  # fmt: skip
+        W = geometry.quat_rotate(np.repeat(wxyz[None], len(V), 0), V) + t
+        assert W[:, 0].min() > g.collar.radius_m  # in front of the collar rim: free space
+        spans[s.side] = (W[:, 1].min(), W[:, 1].max())
+    assert spans["direct"][1] < y_c < spans["reverse"][0]
+
+
+@pytest.mark.parametrize("exploded", [True, False])
+def test_the_bearing_camera_never_enters_what_is_drawn(w501d, exploded):
+    """The bearing view's dolly limit keeps the camera outside the sphere (about the orbit
+    centre) that holds the thrust shaft, the collar and both pad rings; both rings are in
+    the picture."""
+    from unittest.mock import MagicMock
+
+    from explorer.scene import SessionScene, project
+
+    _, _, g = w501d
+    sc = SessionScene(MagicMock(), g)
+    sc.set_view("bearing")
+    sc.show_pads(None, magnification=1000.0, tilt_exaggeration=20.0, exploded=exploded)
+    pose = sc.bearing_pose(fov_rad=1.3, aspect=1.6)
+    pts = sc.visible_points()
+    rho = np.linalg.norm(pts - pose.look_at, axis=1).max()
+    assert pose.min_orbit_distance_m > rho
+    assert np.linalg.norm(pose.position - pose.look_at) >= pose.min_orbit_distance_m
+    for s in g.pads:
+        px, depth = project(sc.pad_centres_world(s.side), pose, 1.3, 1600, 1000)
+        assert (depth > 0).all() and (px >= 0).all() and (px[:, 0] <= 1600).all()
+        assert (px[:, 1] <= 1000).all()
+    hidden = {i for i in range(len(g.shaft))} - set(g.collar_parts())
+    assert hidden and all(sc.shaft[i].visible is False for i in hidden)
+    assert all(h.visible is False for h in sc.housings)
+
+
+def test_pressure_colour_scale_rounds_the_peak_up():
+    from explorer.scene import PRESSURE_SCALE_MIN_PA, pressure_scale_pa
+
+    class B:
+        fields = ()
+
+        def __init__(self, peak):
+            self.peak = peak
+
+        def peak_pressure_pa(self):
+            return self.peak
+
+    for peak, top in ((2.3e6, 5e6), (4.17e6, 5e6), (5e6, 5e6), (6e6, 1e7), (1.5e6, 2e6)):
+        assert pressure_scale_pa(B(peak)) == pytest.approx(top)
+    assert pressure_scale_pa(B(2e5)) == PRESSURE_SCALE_MIN_PA
+    assert pressure_scale_pa(None) == PRESSURE_SCALE_MIN_PA
+
+
+def test_pressure_field_lies_on_the_pad_face(w501d):
+    _, spec, g = w501d
+    s = g.pads[0]
+    r = np.linspace(s.r_inner_m, s.r_outer_m, 5)
+    th = np.linspace(0.0, s.arc_rad, 7)
+    V, F = geometry.pressure_field_local(s, r, th)
+    assert V.shape == (35, 3) and F.max() == 34
+    np.testing.assert_allclose(np.hypot(V[:, 0], V[:, 2]), np.tile(r, 7), rtol=1e-12)
+    np.testing.assert_allclose(V[:, 1], -s.body_sign * geometry.PRESSURE_LIFT_M)
+    # the leading edge (theta 0) at the pivot angle f * arc from the pivot line
+    a = np.arctan2(V[:5, 2], V[:5, 0])
+    np.testing.assert_allclose(a, s.pivot_fraction * s.arc_rad)
+
+
+# -------------------------------------------------------------- physical amplitudes
+
+
+def test_amplitude_is_physical_at_the_collar(w501d):
+    from explorer.motion import mode_motion, node_translations
+
+    m, _, g = w501d
+    modes = modal_analysis(linear_system(m), n_modes=8)
+    c = m.collar_node
+    for k in range(8):
+        q = modes.shapes[k]
+        mo = mode_motion(q, g.operators, m.n_nodes, 20e-6, collar_node=c, collar_radius_m=0.2)
+        tr = np.abs(node_translations(q, m.n_nodes)).max(axis=1)
+        scale = mo.amplitude_m / (tr[c] if mo.reference == "collar" else tr.max())
+        assert mo.amplitude_m == pytest.approx(20e-6) and not mo.limited
+        assert scale * tr.max() == pytest.approx(mo.peak_m)
+        if mo.reference == "collar":
+            assert scale * tr[c] == pytest.approx(20e-6)
+        else:  # the collar near a node of this mode: the peak carries the amplitude
+            assert tr[c] < 0.02 * tr.max() and mo.peak_m == pytest.approx(20e-6)
+
+
+def test_the_collar_stays_between_its_pads(w501d):
+    """An axial mode with collar tilt, asked at more than the film allows: the amplitude is
+    limited so the collar rim keeps FILM_FRACTION of the smallest film, and drawn with films
+    and displacements magnified alike the collar faces never reach the pad faces."""
+    from explorer.motion import FILM_FRACTION, mode_motion, motion_pose, pad_gaps_m
+
+    m, _, g = w501d
+    c = m.collar_node
+    r, t = g.collar.radius_m, g.collar.thickness_m
+    q = np.zeros(m.n_dof, complex)
+    q[-1] = 1.0  # axial
+    q[4 * c + 2] = 0.4 + 0.2j  # theta per unit axial
+    q[4 * c + 3] = -0.1  # psi
+    h_min, h_pivot = 40e-6, 55e-6
+    mo = mode_motion(q, g.operators, m.n_nodes, 500e-6, collar_node=c, collar_radius_m=r,
+                     min_film_m=h_min)  # fmt: skip
+    assert mo.limited and mo.amplitude_m < 500e-6
+    assert mo.collar_excursion_m == pytest.approx(FILM_FRACTION * h_min)
+    M = 2000.0
+    gap = pad_gaps_m(np.full(3, h_pivot), 3, 0.0, M)[0]
+    y_c = m.node_y_m[c]
+    b = g.stations.node_bone[c]
+    a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    rim = np.stack([r * np.cos(a), np.zeros_like(a), r * np.sin(a)], 1)
+    reach = 0.0
+    for phase in np.linspace(0, 2 * np.pi, 33):
+        pos, wxyz = motion_pose(mo, g.stations.y_m, phase, M)
+        for side in (-1, 1):
+            face = rim + [0.0, side * t / 2, 0.0]
+            y = (geometry.quat_rotate(np.repeat(wxyz[b : b + 1], len(face), 0), face) + pos[b])[
+                :, 1
+            ]
+            assert (np.abs(y - y_c) < t / 2 + gap).all()
+            reach = max(reach, np.abs(y - y_c).max() - t / 2)
+    # the drawn collar really swings through most of its allowed share of the drawn film
+    assert reach == pytest.approx(M * FILM_FRACTION * h_min, rel=0.05)
