@@ -7,18 +7,30 @@ differences), one static equilibrium, the -200..+50 kN curve (26 points with K a
 smooth trajectory evaluated state by state (cold, and warm-started from the previous
 state), and the cold batched throughput (states/s) of random states of the feasible barrel
 on 1 and 2 processes (issue 10 targets: >= 300 states/s on 2 processes, <= 3 ms per warm
-trajectory state). The load average is printed with the figures: the machines are shared.
+trajectory state). The load average is printed with the figures: the machines are shared,
+so the per-state rows also give CPU time (``time.process_time``), the figure least disturbed
+by other jobs; "2 x 1-core CPU rate" is what 2 dataset workers reach on 2 free cores.
+The numpy path (:mod:`solver._jit`, used while the kernels compile) is timed too.
+
+``python benchmarks/thrust_bearing.py --compile`` adds the kernels' compile time into a
+fresh numba cache (``python -m solver._jit warm`` in a subprocess) and the load time from
+the warm cache in a new process (CPU seconds of the subprocesses).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import resource
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
 
+from solver import _jit
 from solver.paths import default_model_path
 from solver.thrust import (
     evaluate,
@@ -62,14 +74,52 @@ def trajectory(n: int, dt: float = TRAJECTORY_DT) -> np.ndarray:
     )  # fmt: skip
 
 
-def per_state(spec, states, warm: bool) -> float:
-    """Median seconds per state of one evaluate() per state along ``states``."""
+def per_state(spec, states, warm: bool) -> tuple[float, float]:
+    """(median wall seconds, mean CPU seconds) per state of one evaluate() per state along
+    ``states`` (the first two states excluded)."""
     ts, r = [], None
-    for s in states:
+    for k, s in enumerate(states):
+        if k == 2:
+            c0 = time.process_time()
         t0 = time.perf_counter()
         r = evaluate(spec, s, OMEGA, warm=r.warm if (warm and r is not None) else None)
         ts.append(time.perf_counter() - t0)
-    return statistics.median(ts[2:])
+    return statistics.median(ts[2:]), (time.process_time() - c0) / (len(states) - 2)
+
+
+def cpu_rate(fn, n: int, repeat: int = 3) -> float:
+    """States per CPU second of ``fn`` (n states), best of ``repeat``."""
+    fn()
+    best = math.inf
+    for _ in range(repeat):
+        c0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - c0)
+    return n / best
+
+
+def _child_cpu(args, env) -> float:
+    """CPU seconds (user + system) of one subprocess run."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(args, env=env, check=True, capture_output=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def compile_times() -> tuple[float, float]:
+    """(CPU s to compile every kernel into a fresh cache, CPU s of a new process's first
+    evaluation loading them; the interpreter start and imports are measured apart and
+    subtracted)."""
+    code = ("from solver.paths import default_model_path\n"
+            "from solver.thrust import evaluate, load_thrust_bearing\n"
+            "spec = load_thrust_bearing(default_model_path())\n")  # fmt: skip
+    with tempfile.TemporaryDirectory() as d:
+        env = {k: v for k, v in os.environ.items() if k != _jit.ENV} | {"NUMBA_CACHE_DIR": d}
+        base = _child_cpu([sys.executable, "-c", code + "import numba"], env)
+        cold = _child_cpu([sys.executable, "-m", "solver._jit", "warm", "--quiet"], env)
+        first = code + "evaluate(spec, [1e-5, 5e-5, 0, 0.01, 0, 0], 376.99)\n"
+        cached = _child_cpu([sys.executable, "-c", first], env) - base
+    return cold, cached
 
 
 def median_time(fn, repeat: int, warmup: int = 2) -> float:
@@ -126,11 +176,18 @@ def main() -> None:
     add("curve -200..+50 kN, 26 points with K, C",
         lambda: load_curve(spec, OMEGA), 3, 1)  # fmt: skip
     traj = trajectory(60)
-    rows.append(("trajectory state, cold evaluate", statistics.median(
-        [per_state(spec, traj, warm=False) for _ in range(3)])))  # fmt: skip
-    rows.append(("trajectory state, warm-started evaluate", statistics.median(
-        [per_state(spec, traj, warm=True) for _ in range(3)])))  # fmt: skip
+    for label, warm in (("cold", False), ("warm-started", True)):
+        runs = [per_state(spec, traj, warm=warm) for _ in range(3)]
+        rows.append((f"trajectory state, {label} evaluate", statistics.median(r[0] for r in runs)))
+        rows.append((f"trajectory state, {label} evaluate, CPU", min(r[1] for r in runs)))
+    _jit.set_mode("numpy")
+    rows.append(("numpy path: bearing evaluation, with velocities",
+                 median_time(lambda: evaluate(spec, states[7], OMEGA), 10)))  # fmt: skip
+    rows.append(("numpy path: trajectory state, warm-started, CPU",
+                 per_state(spec, traj[:20], warm=True)[1]))  # fmt: skip
+    _jit.set_mode(None)
     t1 = median_time(lambda: evaluate_many(spec, states, OMEGA), 3, 1)
+    c1 = cpu_rate(lambda: evaluate_many(spec, states, OMEGA), n)
     t2 = median_time(lambda: evaluate_many(spec, states, OMEGA, workers=2), 3, 1)
 
     width = max(len(r[0]) for r in rows)
@@ -139,7 +196,15 @@ def main() -> None:
     for name, t in rows:
         print(f"  {name:<{width}}  {t * 1e3:10.3f} ms")
     print(f"  {'batched barrel states, 1 process':<{width}}  {n / t1:10.1f} states/s")
+    print(f"  {'batched barrel states, 1 process, per CPU second':<{width}}  {c1:10.1f} states/s")
+    print(
+        f"  {'  2 x 1-core CPU rate (2 workers, 2 free cores)':<{width}}  {2 * c1:10.1f} states/s"
+    )
     print(f"  {'batched barrel states, 2 processes':<{width}}  {n / t2:10.1f} states/s")
+    if "--compile" in sys.argv[1:]:
+        cold, cached = compile_times()
+        print(f"  {'kernels: compile into a fresh cache, CPU':<{width}}  {cold:10.1f} s")
+        print(f"  {'kernels: first evaluation from the cache, CPU':<{width}}  {cached:10.2f} s")
     print(f"  load average (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

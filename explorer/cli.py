@@ -62,6 +62,9 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
 def serve(args: argparse.Namespace, prog: str = PROG) -> int:
     """Start the app on the parsed options, print its URL, block until Ctrl-C; exit status."""
     from explorer.app import ExplorerApp  # lazy: viser, trimesh
+    from solver import _jit
+
+    _jit.warm_in_background()  # a cold kernel cache compiles aside (python -m explorer too)
 
     app = ExplorerApp(
         args.model if args.model is not None else default_model_path(),

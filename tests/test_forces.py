@@ -94,6 +94,16 @@ def test_domain_flags_are_explicit():
     assert "tilt rate" in msgs[4]
     codes, msgs = dom.check(q[:1], 0.9 * SPEED)
     assert codes[0] == 1 and "speed" in msgs[0]
+    # rounding is not another speed (float32 of 3600 rpm, 2.5e-8 off); 3600.5 rpm is
+    codes, _ = dom.check(q[:1], float(np.float32(SPEED)))
+    assert codes[0] == 0
+    codes, msgs = dom.check(q[:1], SPEED * 3600.5 / 3600)
+    assert codes[0] == 1 and "3600.5000 rpm" in msgs[0]
+    # a bound computed another way is inside; 1e-7 beyond it is outside, with the digits
+    codes, _ = dom.check([[160 * 1e-6 * (1 + 1e-12), 0, 0, 0, 0, 0]], SPEED)
+    assert codes[0] == 0
+    codes, msgs = dom.check([[160e-6 * (1 + 1e-7), 0, 0, 0, 0, 0]], SPEED)
+    assert codes[0] == 1 and "160 µm" in msgs[0] and "160.000016 µm" in msgs[0]
 
 
 def test_fd_jacobian_of_the_linear_model_is_exact(linear):

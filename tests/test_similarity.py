@@ -13,6 +13,7 @@ import pytest
 
 from solver._blas import single_thread_blas
 from solver.forces import ForceModel, fd_jacobian, fd_steps, make_force_model
+from solver.forces import similarity as sim
 from solver.forces._similarity_build import bearing_hash, build_tables
 from solver.forces._similarity_table import pad_variables
 from solver.forces.similarity import SimilarityError, SimilarityForceModel, default_path, load
@@ -32,6 +33,15 @@ def spec():
 @pytest.fixture(scope="module")
 def shipped(spec):
     return load(spec)
+
+
+@pytest.fixture(params=["compiled", "numpy"])
+def path(request):
+    """Run a test on each evaluation path (``sim.use_compiled``); the mode is restored."""
+    previous = sim._MODE
+    sim.use_compiled(request.param == "compiled")
+    yield request.param
+    sim.use_compiled(previous)
 
 
 def _solve(spec, side, planes, omega):
@@ -116,14 +126,20 @@ def test_a_small_table_built_here_reproduces_reynolds(spec, resolution, ranges, 
     assert np.all(err < tol), err  # M_x, M_z come from the pads' slopes alone
 
 
-def test_shipped_tables_reproduce_fresh_reynolds_states(spec, shipped):
-    """States not in any table (random, seeded), clearance ends included."""
+@pytest.fixture(scope="module")
+def fresh_reynolds(spec):
+    """States not in any table (random, seeded), clearance ends included, and Reynolds."""
     rng = np.random.default_rng(20261216)
     q = _states(rng, 10, y_max=150e-6, tilt=6e-5, rates=0.0)
     q[:, 3] = rng.uniform(-0.2, 0.2, 10)
     q[:, 4:] = rng.uniform(-0.1, 0.1, (10, 2))
     q[:2, 0] = [-145e-6, 140e-6]
-    ref = evaluate_many(spec, q, OMEGA)
+    return q, evaluate_many(spec, q, OMEGA)
+
+
+def test_shipped_tables_reproduce_fresh_reynolds_states(path, shipped, fresh_reynolds):
+    """States not in any table (random, seeded), clearance ends included."""
+    q, ref = fresh_reynolds
     fb = shipped.evaluate(q, OMEGA)
     ok = ~ref.failed
     assert ok.sum() >= 8 and np.array_equal(fb.ok[ok], ok[ok])
@@ -134,7 +150,7 @@ def test_shipped_tables_reproduce_fresh_reynolds_states(spec, shipped):
     assert np.median(rel) < 0.01, rel  # the worst lie near a pad's unloading (the kink)
 
 
-def test_speed_enters_through_the_scales_only(shipped):
+def test_speed_enters_through_the_scales_only(path, shipped):
     """F(q with rates × κ, κΩ) = κ F(q, Ω) by construction: every speed is served."""
     q = _states(np.random.default_rng(3), 6, rates=0.05)
     f1 = shipped.evaluate(q, OMEGA)
@@ -146,7 +162,7 @@ def test_speed_enters_through_the_scales_only(shipped):
     np.testing.assert_allclose(f2.forces, kappa * f1.forces, rtol=1e-9)
 
 
-def test_contract_shapes_order_and_signs(spec, shipped):
+def test_contract_shapes_order_and_signs(path, spec, shipped):
     assert isinstance(shipped, ForceModel) and shipped.name == "similarity"
     assert isinstance(make_force_model("similarity", spec), SimilarityForceModel)
     one = shipped.evaluate([-100e-6, 0.0, 0.0, 0.0, 0.0, 0.0], OMEGA)
@@ -159,7 +175,7 @@ def test_contract_shapes_order_and_signs(spec, shipped):
     assert many.min_film_m.shape == (5,) and many.counters["evaluations"] == 5
 
 
-def test_outside_the_tables_is_nan_and_named(shipped):
+def test_outside_the_tables_is_nan_and_named(path, shipped):
     q = np.array([
         [165e-6, 0.0, 0.0, 0.0, 0.0, 0.0],  # beyond the barrel's |y|
         [-150e-6, 0.0, 0.0, 0.3, 0.0, 0.0],  # fine at 3600 rpm; at 200 rpm: squeeze too fast
@@ -175,7 +191,7 @@ def test_outside_the_tables_is_nan_and_named(shipped):
     assert stopped.status[0] is Status.OUTSIDE_DOMAIN
 
 
-def test_film_failure_near_the_wall_agrees_with_reynolds(spec, shipped):
+def test_film_failure_near_the_wall_agrees_with_reynolds(path, spec, shipped):
     # collar edge 7 µm inside the barrel; the tilted pads' trailing films go below 5 µm
     y = -150e-6
     tilt = (0.5 * spec.clearance_m - abs(y) - 7e-6) / spec.collar_outer_radius_m
@@ -189,8 +205,16 @@ def test_film_failure_near_the_wall_agrees_with_reynolds(spec, shipped):
     np.testing.assert_allclose(fb.min_film_m, ref.min_film_m, rtol=0.05)
 
 
-def test_analytic_jacobian_is_the_interpolants_derivative(spec, shipped):
+@pytest.fixture(scope="module")
+def jacobian_states(spec):
+    """Four moving states and the Reynolds solver's central-difference Jacobian there."""
     q = _states(np.random.default_rng(5), 4, rates=0.05)
+    steps = fd_steps(spec.collar_outer_radius_m)
+    return q, fd_jacobian(make_force_model("reynolds", spec), q, OMEGA, steps)[0]
+
+
+def test_analytic_jacobian_is_the_interpolants_derivative(path, spec, shipped, jacobian_states):
+    q, J_rey = jacobian_states
     fb = shipped.evaluate(q, OMEGA, jacobian=True)
     steps = fd_steps(spec.collar_outer_radius_m)
     J_fd, codes, _ = fd_jacobian(shipped, q, OMEGA, 0.1 * steps)  # float32 tables: not smaller
@@ -198,7 +222,6 @@ def test_analytic_jacobian_is_the_interpolants_derivative(spec, shipped):
     row = np.abs(J_fd).max(axis=2, keepdims=True)  # per state and force, over the state
     assert np.all(np.abs(fb.jacobian - J_fd) <= 1e-3 * row)
     # and it is the bearing's: all 18 terms against the Reynolds solver's central differences
-    J_rey = fd_jacobian(make_force_model("reynolds", spec), q, OMEGA, steps)[0]
     assert np.all(np.abs(fb.jacobian - J_rey) <= 0.03 * row)
 
 
@@ -217,7 +240,7 @@ def test_refuses_tables_of_another_bearing(spec, tmp_path):
         load(spec, path=tmp_path / "missing.npz")
 
 
-def test_batches_and_single_states_agree(spec, shipped):
+def test_batches_and_single_states_agree(path, spec, shipped):
     """Large batches and single states take different code paths (sorting network and
     film bound vs argsort and row-by-row films): same answers."""
     q = np.vstack([_states(np.random.default_rng(9), 80, y_max=150e-6, rates=0.1),
@@ -257,3 +280,135 @@ def test_build_command_is_reproducible(spec, tmp_path, capsys):
     meta = json.loads(paths[0].with_suffix(".json").read_text())
     assert meta["bearing_sha256"] == bearing_hash(spec) == a.metadata["bearing_sha256"]
     assert meta["resolution"] == [3, 2, 2, 2] and "build" in meta["command"]
+
+
+def _mixed_states(spec, n, seed):
+    """Barrel states of every kind: uniform (moving: pads unloaded by a separating squeeze,
+    some with the start tilt outside the solver's bracket), static (table variables on the
+    nodes at zero rate), near the wall (film failures), outside the barrel."""
+    rng = np.random.default_rng(seed)
+    R, e = spec.collar_outer_radius_m, 0.5 * spec.clearance_m
+    q = np.zeros((n, 6))
+    q[:, 0] = rng.uniform(-160e-6, 160e-6, n)
+    phi = rng.uniform(0, 1, n) * (e - np.abs(q[:, 0]) - spec.failure_film_m) / R
+    ang = rng.uniform(0, 2 * np.pi, n)
+    q[:, 1], q[:, 2] = phi * np.cos(ang), phi * np.sin(ang)
+    q[:, 3] = rng.uniform(-0.4, 0.4, n)
+    q[:, 4:] = rng.uniform(-0.15, 0.15, (n, 2))
+    q[: n // 4, 3:] = 0.0  # static
+    q[-3:] = [[165e-6, 0, 0, 0, 0, 0], [0, 0, 0, 0.5, 0, 0], [-150e-6, 2e-4, 0, 0, 0, 0]]
+    return q
+
+
+def _one_by_one(model, q, speed):
+    from solver.forces.base import ForceBatch
+
+    fbs = [model.evaluate(s, speed, jacobian=True) for s in q]
+    return ForceBatch(np.vstack([f.forces for f in fbs]), np.concatenate([f.codes for f in fbs]),
+                      sum((f.messages for f in fbs), ()), {},
+                      np.vstack([f.jacobian for f in fbs]),
+                      np.concatenate([f.min_film_m for f in fbs]))  # fmt: skip
+
+
+@pytest.mark.parametrize("n", [1, 40, 400])
+def test_compiled_kernel_gives_the_numpy_paths_answers(spec, shipped, n):
+    """The hook's promise (``use_compiled``): both paths give the same forces, Jacobians,
+    films, statuses and messages, to rounding (the kernel repeats the interpolant's float32
+    operations, including the cell search near nodes and the tie order of the sort).
+    ``n = 1``: 16 states one call each, static and moving."""
+    q = _mixed_states(spec, 400, 21)  # static: rows 0 to 99
+    q = {1: q[92:108], 40: np.vstack([q[80:117], q[-3:]]), 400: q}[n]
+    previous = sim._MODE
+    try:
+        for speed in (OMEGA, 200 * math.pi / 30):  # at 200 rpm fast states leave the tables
+            out = {}
+            for flag in (True, False):
+                sim.use_compiled(flag)
+                if n == 1:
+                    out[flag] = _one_by_one(shipped, q, speed)
+                else:
+                    out[flag] = shipped.evaluate(q, speed, jacobian=True)
+            a, b = out[True], out[False]
+            assert b.ok.sum() >= 0.6 * len(q)
+            np.testing.assert_array_equal(a.codes, b.codes)
+            assert a.messages == b.messages
+            ok = b.ok  # NaN elsewhere, on both paths
+            assert np.isnan(a.forces[~ok]).all() and np.isnan(a.jacobian[~ok]).all()
+            scale = np.abs(b.forces[ok]).max(initial=1.0)  # M_x, M_z vanish at zero tilt
+            np.testing.assert_allclose(a.forces[ok], b.forces[ok], rtol=1e-12, atol=1e-14 * scale)
+            row = np.abs(b.jacobian[ok]).max(axis=2, keepdims=True)
+            assert np.all(np.abs(a.jacobian[ok] - b.jacobian[ok]) <= 1e-12 * row)
+            np.testing.assert_allclose(a.min_film_m, b.min_film_m, rtol=1e-12)
+    finally:
+        sim.use_compiled(previous)
+    if n == 400:
+        assert set(a.status) >= {Status.OK, Status.FILM_FAILURE, Status.OUTSIDE_DOMAIN}
+
+
+def test_use_compiled_takes_only_true_false_or_none():
+    with pytest.raises(ValueError, match="True, False or None"):
+        sim.use_compiled("yes")
+    assert sim.precompile() >= 0.0 and sim.compiled_ready()
+
+
+def test_the_path_follows_the_jit_mode_and_small_calls_never_wait(monkeypatch):
+    """``use_compiled(None)``: solver._jit's mode decides; in ``auto`` with the kernel not
+    loaded and the cache cold, one state (29 pads) runs on numpy while the background
+    precompile runs, a batch waits for the kernel, and a warm cache loads it; an explicit
+    flag wins."""
+    from solver import _jit
+
+    class Child:
+        code = None
+
+        def poll(self):
+            return self.code
+
+    child = Child()
+    started = []
+    monkeypatch.setattr(sim, "_MODE", None)
+    monkeypatch.setattr(sim, "compiled_ready", lambda: False)
+    monkeypatch.setattr(_jit, "_state", dict(_jit._state, child=None))
+    monkeypatch.setattr(_jit, "cache_warm", lambda: False)
+
+    def start():
+        started.append(1)
+        _jit._state["child"] = child
+        return True
+
+    monkeypatch.setattr(_jit, "warm_in_background", start)
+    for mode, one, batch in (("numpy", False, False), ("compiled", True, True),
+                             ("auto", False, True)):  # fmt: skip
+        monkeypatch.setattr(_jit, "mode", lambda mode=mode: mode)
+        assert sim._compiled_now(29) is one and sim._compiled_now(29 * 100) is batch, mode
+    assert started == [1] and sim._compiled_now(29) is False  # started once, still running
+    child.code = 1  # it ended without a warm cache: compile here
+    assert sim._compiled_now(29) is True
+    monkeypatch.setattr(_jit, "cache_warm", lambda: True)
+    _jit._state["child"] = None
+    assert sim._compiled_now(29) is True  # warm: load now
+    monkeypatch.setattr(sim, "_MODE", False)
+    assert sim._compiled_now(29 * 100) is False
+
+
+def test_cell_buckets_find_the_last_node_below_every_float32(shipped):
+    """The kernel's cell search (``_similarity_kernel.cell_buckets``): the bucket of a
+    float32's top bits plus ``n_steps`` node comparisons is the last node <= x, on random
+    values over each axis, at every node and 1 to 64 ulps either side, and at ±0."""
+    from solver.forces._similarity_kernel import KEY_SHIFT, cell_buckets
+
+    axes = [ax for tab in shipped.tables for ax in tab.axes]
+    bucket, search, n_steps = cell_buckets(axes)
+    rng = np.random.default_rng(2)
+    for r, ax in enumerate(axes):
+        nodes = ax.nodes.astype(np.float32)
+        ulps = np.concatenate([np.arange(-64, 65), [-(2**20), 2**20]])
+        near = nodes.view(np.int32)[:, None] + np.sign(nodes)[:, None].astype(int) * ulps
+        x = np.concatenate([rng.uniform(1.1 * ax.lo, 1.1 * ax.hi, 20_000).astype(np.float32),
+                            near.astype(np.int32).view(np.float32).ravel(),
+                            np.array([0.0, -0.0], np.float32)])  # fmt: skip
+        j = bucket[r, x.view(np.uint32) >> KEY_SHIFT].astype(int)
+        for _ in range(n_steps):
+            j += search[r, j + 1] <= x
+        expect = np.clip(np.searchsorted(nodes[:-1], x, side="right") - 1, 0, ax.n - 2)
+        np.testing.assert_array_equal(j, expect)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.linalg import lapack
 
+from solver import _jit
 from solver._blas import single_thread_blas
 from solver.paths import default_model_path
 from solver.thrust import evaluate, film, linearize, load_thrust_bearing, static_equilibrium
@@ -233,10 +234,18 @@ def test_lane_cholesky_solves_like_lapack_and_refuses_an_indefinite_matrix():
         rey.BandedCholesky(ab)
 
 
-def test_same_answers_as_the_previous_solver_on_random_barrel_states(spec):
+@pytest.fixture(params=["compiled", "numpy"])
+def path(request):
+    """Both kernel paths (:mod:`solver._jit`): the numba lane kernels and their numpy twin."""
+    _jit.set_mode(request.param)
+    yield request.param
+    _jit.set_mode(None)
+
+
+def test_same_answers_as_the_previous_solver_on_random_barrel_states(spec, path):
     """Forces, moments and every pad tilt within 1e-6 (measured: ~1e-12) of the frozen
     previous implementation, with the same status, across the barrel and the velocity
-    ranges; the work (Newton sweeps) is the same algorithm's."""
+    ranges; the work (Newton sweeps) is the same algorithm's. Both kernel paths."""
     for state in barrel_states(10, seed=11):
         forces, tilts, ok = ref_evaluate(spec, state)
         r = evaluate(spec, state, OMEGA)
@@ -247,7 +256,7 @@ def test_same_answers_as_the_previous_solver_on_random_barrel_states(spec):
         assert np.allclose(r.tilt_rad, tilts, rtol=1e-6, atol=0), state
 
 
-def test_warm_start_along_a_trajectory_gives_the_cold_answers_with_less_work(spec):
+def test_warm_start_along_a_trajectory_gives_the_cold_answers_with_less_work(spec, path):
     traj = whirl(14)
     cold = [evaluate(spec, s, OMEGA) for s in traj]
     warm, r = [], None
@@ -297,7 +306,7 @@ def test_warm_start_is_frozen_and_checked(spec):
 
 
 @pytest.mark.parametrize("load_n,tilt", [(-200e3, 0.0), (-15e3, 0.0), (20e3, 1e-4)])
-def test_exact_linearization_agrees_with_central_differences(spec, load_n, tilt):
+def test_exact_linearization_agrees_with_central_differences(spec, load_n, tilt, path):
     """Sensitivities (held cavitated sets) vs the SPEC §3 central differences: the
     diagonal terms within 1e-3 (the differences' truncation error is ~(0.5 um/h)^2), every
     term within 1e-3 of the largest of its matrix; one evaluation instead of 13."""

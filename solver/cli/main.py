@@ -45,6 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
+    from solver import _jit
+
+    _jit.warm_in_background()  # a cold kernel cache compiles aside; numpy meanwhile
     try:
         return int(args.func(args) or 0)
     except ModelError as exc:

@@ -192,7 +192,11 @@ class _Dask:
         self.cluster = None
         if scheduler is None:
             n = workers or local_workers()
-            with dask.config.set({"distributed.worker.preload": [WORKER_PRELOAD]}):
+            # no statistical profiler in the workers (a stack sample every 10 ms of kernels
+            # that gain nothing from it)
+            config = {"distributed.worker.preload": [WORKER_PRELOAD],
+                      "distributed.worker.profile.enabled": False}  # fmt: skip
+            with dask.config.set(config):
                 self.cluster = LocalCluster(**local_cluster_options(n))
             self.client = Client(self.cluster)
             self.label = "local"

@@ -97,6 +97,15 @@ class ForceModel(Protocol):
         ...
 
 
+SPEED_RTOL = 1e-6
+"""Relative tolerance of a domain's speed limits: a speed that differs by rounding (float32,
+rpm printed to a few decimals) is the trained speed; forces scale with Ω, so the error this
+admits is ≤ 1e-6 relative. 3600.5 rpm against 3600 rpm (1.4e-4) is outside."""
+BOUND_RTOL = 1e-9
+"""Relative slack of the barrel's bounds (|y|, |ẏ|, tilt rates): a bound computed another way
+(e.g. 160e-6 from µm) is inside; anything really beyond it is outside."""
+
+
 @dataclass(frozen=True)
 class BarrelDomain:
     """The feasible domain of SPEC §3/§7 (the "barrel"): ``|y| ≤ y_max`` and the collar
@@ -134,24 +143,23 @@ class BarrelDomain:
         codes = np.full(n, OK, np.int8)
         msgs = [""] * n
         speed_msg = ""
-        if self.speed_min_rad_s is not None and speed_rad_s < self.speed_min_rad_s * (1 - 1e-9):
-            speed_msg = (
-                f"speed {speed_rad_s:.2f} rad/s below the domain's {self.speed_min_rad_s:.2f}"
-            )
-        if self.speed_max_rad_s is not None and speed_rad_s > self.speed_max_rad_s * (1 + 1e-9):
-            speed_msg = (
-                f"speed {speed_rad_s:.2f} rad/s above the domain's {self.speed_max_rad_s:.2f}"
-            )
+        lo, hi = self.speed_min_rad_s, self.speed_max_rad_s
+        if lo is not None and speed_rad_s < lo * (1 - SPEED_RTOL):
+            speed_msg = (f"speed {speed_rad_s:.6f} rad/s ({speed_rad_s * 30 / math.pi:.4f} rpm) "
+                         f"below the domain's {lo:.6f} rad/s (tolerance {SPEED_RTOL:g})")
+        if hi is not None and speed_rad_s > hi * (1 + SPEED_RTOL):
+            speed_msg = (f"speed {speed_rad_s:.6f} rad/s ({speed_rad_s * 30 / math.pi:.4f} rpm) "
+                         f"above the domain's {hi:.6f} rad/s (tolerance {SPEED_RTOL:g})")
         edge = self.edge_film_m(q)
         tests = (
-            (np.abs(q[:, 0]) > self.y_max_m, lambda i: f"|y| = {abs(q[i, 0]) * 1e6:.1f} µm > "
-             f"{self.y_max_m * 1e6:.0f} µm"),
+            (np.abs(q[:, 0]) > self.y_max_m * (1 + BOUND_RTOL),
+             lambda i: f"|y| = {abs(q[i, 0]) * 1e6:.9g} µm > {self.y_max_m * 1e6:.6g} µm"),
             (edge <= self.h_min_m, lambda i: f"collar-edge film {edge[i] * 1e6:.2f} µm <= "
              f"{self.h_min_m * 1e6:.1f} µm (tilt {math.hypot(q[i, 1], q[i, 2]):.3e} rad)"),
-            (np.abs(q[:, 3]) > self.ydot_max_m_s, lambda i: f"|ydot| = {abs(q[i, 3]):.3f} m/s "
-             f"> {self.ydot_max_m_s} m/s"),
-            (np.abs(q[:, 4:6]).max(axis=1) > self.tilt_rate_max_rad_s,
-             lambda i: f"tilt rate {np.abs(q[i, 4:6]).max():.3f} rad/s > "
+            (np.abs(q[:, 3]) > self.ydot_max_m_s * (1 + BOUND_RTOL),
+             lambda i: f"|ydot| = {abs(q[i, 3]):.9g} m/s > {self.ydot_max_m_s:g} m/s"),
+            (np.abs(q[:, 4:6]).max(axis=1) > self.tilt_rate_max_rad_s * (1 + BOUND_RTOL),
+             lambda i: f"tilt rate {np.abs(q[i, 4:6]).max():.9g} rad/s > "
              f"{self.tilt_rate_max_rad_s} rad/s"),
         )  # fmt: skip
         for bad, text in tests:

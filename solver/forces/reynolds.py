@@ -25,16 +25,21 @@ class ReynoldsForceModel:
 
     name = "reynolds"
 
-    def __init__(self, spec: ThrustBearingSpec, *, workers: int = 1):
+    def __init__(self, spec: ThrustBearingSpec, *, workers: int = 1, beta0=None):
         self.spec = spec
         self.workers = int(workers)
-        self._beta: np.ndarray | None = None  # warm start of the pad tilts (single states)
+        # warm start of the pad tilts (single states); ``beta0``: the first start
+        self._beta: np.ndarray | None = None if beta0 is None else np.asarray(beta0, float)
+        self.last_result = None  # BearingResult of the latest single-state evaluation
+        self.reynolds_solves = 0  # pad factorizations of every call so far
 
     def bearing_result(self, state, speed_rad_s: float, *, fields: bool = False):
         """The full :class:`solver.thrust.BearingResult` (pads, fields) at one state, from the
-        warm-started tilts."""
+        warm-started tilts (kept from every state whose forces are valid)."""
         r = evaluate(self.spec, state, speed_rad_s, beta0=self._beta, fields=fields)
-        if r.status is Status.OK:
+        self.last_result = r
+        self.reynolds_solves += r.reynolds_solves
+        if np.isfinite(r.fy_n):
             self._beta = r.tilt_rad
         return r
 
@@ -53,6 +58,7 @@ class ReynoldsForceModel:
             # small batches (finite-difference stencils) start every state from the cached
             # tilts, as a linearization about one state should
             rs = [evaluate(self.spec, s, speed_rad_s, beta0=self._beta) for s in q]
+            self.reynolds_solves += sum(r.reynolds_solves for r in rs)
             fb = ForceBatch(
                 forces=np.array([r.forces for r in rs]),
                 codes=np.array([_CODE_OF[r.status] for r in rs], np.int8),
@@ -63,6 +69,7 @@ class ReynoldsForceModel:
             )  # fmt: skip
         else:
             b = evaluate_many(self.spec, q, speed_rad_s, workers=self.workers)
+            self.reynolds_solves += b.reynolds_solves
             codes = np.full(q.shape[0], OK, np.int8)
             codes[b.failed] = FILM
             codes[~b.converged] = NOT_CONVERGED

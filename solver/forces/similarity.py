@@ -18,6 +18,13 @@ as a probed linear map): every
 speed and every barrel state, clearance ends included, at table accuracy, with an analytic
 Jacobian (of the interpolant).
 
+Two evaluation paths with the same answers (to rounding): a compiled kernel that fuses the
+whole evaluation into one loop over states and pads (:mod:`solver.forces._similarity_kernel`,
+numba with an on-disk cache; ≈ 15 µs for one state, ≈ 5 µs per state in large batches) and
+the numpy array passes (≈ 200 µs / 15 µs), which serve small calls while the kernel
+compiles in :mod:`solver._jit`'s ``auto`` mode; :func:`use_compiled` chooses
+(docs/similarity.md, "Cost").
+
 Outcomes per row: ``outside_domain`` outside the barrel, at a speed ≤ 0, or where a table
 variable leaves its table (the message names it; no extrapolation); ``film_failure`` where
 a pad's minimum film is at or below the failure film; ``not_converged`` where a pad is
@@ -39,7 +46,10 @@ and ``similarity.json`` (the same metadata, for reading).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import threading
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -49,6 +59,7 @@ from typing import Any
 import numpy as np
 
 from solver.collar import as_states
+from solver.forces import _similarity_kernel as _kernel
 from solver.forces._similarity_build import (
     DEFAULT_MIN_SPEED_RPM,
     DEFAULT_RESOLUTION,
@@ -76,6 +87,102 @@ from solver.forces._similarity_table import (
 from solver.forces.base import FILM, NOT_CONVERGED, OK, OUTSIDE, BarrelDomain, ForceBatch
 from solver.thrust import film
 from solver.thrust.pad import H_FLOOR_FRACTION
+
+# ------------------------------------------------------------------ compiled or numpy path
+_MODE: bool | None = None  # None: follow solver._jit's mode
+_WARMING: list[threading.Thread] = []  # the background compile, started at most once
+_WARM_ERROR: list[BaseException] = []
+
+
+def use_compiled(flag: bool | None = True) -> None:
+    """Choose how :meth:`SimilarityForceModel.evaluate` computes (both give the same
+    answers, to rounding in the float64 sums; docs/similarity.md, "Cost"):
+
+    - ``True``: the compiled kernel (:mod:`solver.forces._similarity_kernel`), compiled or
+      loaded from numba's on-disk cache at the next call if it is not ready yet (blocking);
+    - ``False``: numpy only;
+    - ``None`` (the default): as :mod:`solver._jit`'s mode (``SSV_JIT``; the entry points
+      switch to ``auto``): ``compiled`` as True, ``numpy`` as False, ``auto`` the kernel
+      once it is loaded or numba's cache is warm (``_jit.cache_warm``: ~0.3 s to load)
+      and, until then, numpy for calls of at most ``_jit.NUMPY_MAX_PADS`` pads (one or two
+      states) while ``_jit.warm_in_background``'s process (which runs :func:`precompile`)
+      fills the cache, or a thread runs :func:`precompile` where no process can start;
+      larger batches wait for the kernel."""
+    global _MODE
+    if flag not in (True, False, None):
+        raise ValueError(f"use_compiled: flag must be True, False or None, got {flag!r}")
+    _MODE = flag
+
+
+def compiled_ready() -> bool:
+    """Whether the compiled kernel is loaded in this process (calls cost no compilation)."""
+    return bool(_kernel.evaluate_states.signatures)
+
+
+def precompile() -> float:
+    """Compile the kernel, or load it from numba's cache, in this thread; the seconds it
+    took (≈ 0 when it was ready)."""
+    t0 = time.perf_counter()
+    _kernel.warm()
+    return time.perf_counter() - t0
+
+
+def _background_precompile() -> None:
+    try:
+        precompile()
+    except Exception as exc:  # kept: small calls stay on numpy, batches compile and raise
+        _WARM_ERROR.append(exc)
+
+
+def _join_precompile() -> None:
+    """Before a fork: let a running background compile finish (a child forked while the
+    thread holds numba's compiler lock would wait for it forever)."""
+    for th in _WARMING:
+        th.join()
+
+
+def _start_precompile() -> None:
+    """Start :func:`precompile` in a daemon thread, once per process."""
+    if _WARMING or _WARM_ERROR:
+        return
+    th = threading.Thread(target=_background_precompile, name="similarity-precompile",
+                          daemon=True)  # fmt: skip
+    _WARMING.append(th)
+    th.start()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(before=_join_precompile)
+
+
+def _compiled_now(n_pads: int) -> bool:
+    """The path of an evaluation on ``n_pads`` pads (see :func:`use_compiled`)."""
+    if _MODE is not None:
+        return _MODE
+    if compiled_ready():
+        return True
+    from solver import _jit
+
+    mode = _jit.mode()
+    if mode == "numpy":
+        return False
+    if mode == "compiled" or n_pads > _jit.NUMPY_MAX_PADS or _WARM_ERROR:
+        return True  # compile, or load from the cache, now
+    # auto: a warm cache (its stamp covers this kernel) loads in ~0.3 s; else numpy while
+    # the background precompile process fills it, or a thread where none can be started
+    if _WARMING:  # the thread runs (compiled_ready() once it is done)
+        return False
+    if _jit.cache_warm():
+        return True
+    child = _jit._state.get("child")
+    if child is not None:  # running: numpy; ended without a warm cache: compile here
+        return child.poll() is not None
+    if not _jit.warm_in_background():
+        _start_precompile()
+    return False
+
+
+_NO_JACOBIAN = np.empty((0, 3, 6))  # the kernel's Jacobian output when none is asked for
 
 
 class SimilarityError(ValueError):
@@ -272,6 +379,13 @@ class SimilarityForceModel:
             J = np.full((N, 3, 6), np.nan) if jacobian else None
             return ForceBatch(nan, np.full(N, OUTSIDE, np.int8), (msg,) * N,
                               {"evaluations": N}, J, np.full(N, np.nan))  # fmt: skip
+        if _compiled_now(N * self._pads.P):
+            return self._evaluate_compiled(q, speed, jacobian)
+        return self._evaluate_numpy(q, speed, jacobian)
+
+    def _evaluate_numpy(self, q, speed: float, jacobian: bool) -> ForceBatch:
+        """:meth:`evaluate` as numpy array passes over (variable, pad, state) arrays."""
+        N = q.shape[0]
         h_p, x, vals, inside, grad = self._lookup(
             q, speed, (LOAD, MOMENT, MIN_FILM, EQUILIBRIUM), 2 if jacobian else 0)  # fmt: skip
         pads = self._pads
@@ -312,6 +426,79 @@ class SimilarityForceModel:
                 J[bad] = np.nan
         counters = {"evaluations": N, "table_lookups": N * pads.P}
         return ForceBatch(F, codes, tuple(msgs), counters, J, hmin)
+
+    @cached_property
+    def _kernel_args(self) -> tuple:
+        """The compiled kernel's constant arguments (:func:`_similarity_kernel.pack`)."""
+        k = _kernel.pack(self._pads, self._set)
+        d = self.domain
+        screen = np.concatenate([self._limits, [d.half_clearance_m, d.collar_radius_m,
+                                                d.h_min_m]])  # fmt: skip
+        return (k["pf"], k["rows"], k["tf"], k["ti"], k["nodes"], k["inv_width"], k["bucket"],
+                k["search"], k["n_steps"], k["values"],
+                screen, float(H_FLOOR_FRACTION), float(self.spec.failure_film_m),
+                float(MIN_EQUILIBRIUM_WEIGHT))  # fmt: skip
+
+    def _evaluate_compiled(self, q, speed: float, jacobian: bool) -> ForceBatch:
+        """:meth:`evaluate` by the fused kernel; the status messages (rare) in Python."""
+        if not (q.flags.c_contiguous and q.flags.writeable):  # one kernel signature
+            q = np.array(q, order="C")
+        N = q.shape[0]
+        P = self._pads.P
+        F = np.empty((N, 3))
+        J = np.empty((N, 3, 6)) if jacobian else _NO_JACOBIAN
+        hmin = np.empty(N)
+        kmin = np.empty(N, np.int64)
+        flags = np.empty(N, np.uint8)
+        worst = _kernel.evaluate_states(
+            q, speed, self.mu_ref_pa_s * speed, *self._kernel_args, N * P <= SMALL_BATCH,
+            F, J, hmin, kmin, flags)  # fmt: skip
+        if worst:
+            codes, msgs = self._statuses(q, speed, hmin, kmin, flags)
+            bad = codes != OK
+            F[bad] = np.nan
+            if jacobian:
+                J[bad] = np.nan
+        else:
+            codes, msgs = np.full(N, OK, np.int8), ("",) * N
+        counters = {"evaluations": N, "table_lookups": N * P}
+        return ForceBatch(F, codes, msgs, counters, J if jacobian else None, hmin)
+
+    def _statuses(self, q, speed, hmin, kmin, flags):
+        """Codes and messages of the rows the kernel flagged, in :meth:`_evaluate_numpy`'s
+        order (barrel, table variables, film, equilibrium), row by row on Python values
+        (flagged rows are few; a flagged state costs µs, not a numpy pass)."""
+        N = q.shape[0]
+        codes = np.full(N, OK, np.int8)
+        msgs = [""] * N
+        rows = np.flatnonzero(flags)
+        fl, hm, km = flags[rows].tolist(), hmin[rows].tolist(), kmin[rows].tolist()
+        rows = rows.tolist()
+        table = [i for i, f in zip(rows, fl, strict=True) if f & _kernel.TABLE]
+        if table:  # the variables of those rows, for the messages
+            _, x = self._pads.variables(q[table], speed)
+            x32 = x.astype(np.float32)
+            inside = (x32 >= self._set.lo) & (x32 <= self._set.hi)
+            where = {i: r for r, i in enumerate(table)}
+        h_fail = self.spec.failure_film_m
+        for i, f, h, k in zip(rows, fl, hm, km, strict=True):
+            if f & _kernel.SCREEN:
+                c, m = self.domain.check(q[i : i + 1], 1.0)
+                if c[0] != OK:
+                    codes[i], msgs[i] = OUTSIDE, m[0]
+                    continue
+            if f & _kernel.TABLE:
+                r = where[i]
+                codes[i], msgs[i] = OUTSIDE, self._outside_message(x[..., r], inside[..., r])
+            elif h <= h_fail:
+                codes[i] = FILM
+                msgs[i] = (f"minimum film {h * 1e6:.2f} µm <= failure threshold "
+                           f"{h_fail * 1e6:.2f} µm (pad {self._pad_name(k)})")  # fmt: skip
+            elif f & _kernel.NO_EQ:
+                codes[i] = NOT_CONVERGED
+                msgs[i] = ("a pad is nearer to table nodes without a tilt equilibrium than "
+                           "to nodes with one (the pad solver found none there)")  # fmt: skip
+        return codes, tuple(msgs)
 
     def _pad_name(self, k: int) -> str:
         nd = self.spec.direct.n_pads

@@ -4,7 +4,8 @@ Static equilibrium (SPEC §3): for a static axial load ``F_s`` on the rotor (neg
 toward -y, pressing the collar onto the direct pads) and a collar tilt (theta, psi), find y
 with ``F_y(y, theta, psi) + F_s = 0``. ``F_y`` decreases monotonically with y (the direct
 film opens, the reverse film closes), so the root is unique; it is bracketed and found by
-Brent's method, starting from the aligned-pad similarity estimate
+Brent's method (:func:`solver.forces.statics.axial_equilibrium`, shared with every force
+model), starting from the aligned-pad similarity estimate
 ``F_y ~ C_D/(cl/2 + y)^2 - C_R/(cl/2 - y)^2``.
 
 Linearization: generalized coordinates ``q = (y, theta, psi)`` and loads
@@ -41,8 +42,6 @@ from solver.thrust.spec import ThrustBearingSpec
 
 DY_STEP = 0.5e-6  # m, central-difference step in y (and collar-edge motion for tilts)
 DV_STEP = 1e-4  # m/s, central-difference step in ydot (and collar-edge speed for rates)
-Y_XTOL = 1e-10  # m, equilibrium tolerance on y
-BRACKET_START = 2e-6  # m, half-width of the first bracket about the similarity estimate
 
 
 @dataclass(frozen=True)
@@ -128,52 +127,24 @@ def static_equilibrium(
     y_guess: float | None = None,
     beta0=None,
 ) -> Equilibrium:
-    """Axial position y (m) where ``F_y(y, theta, psi) + load_n = 0``."""
-    half = 0.5 * spec.clearance_m
-    edge = spec.collar_outer_radius_m * math.hypot(theta_rad, psi_rad)
-    y_max = half - edge - 0.5 * spec.failure_film_m  # beyond: no film at the collar edge
-    count = [0, 0]
-    last = {"beta": beta0, "res": None}
+    """Axial position y (m) where ``F_y(y, theta, psi) + load_n = 0`` on the Reynolds film.
 
-    def g(y: float) -> float:
-        r = bearing.evaluate(spec, [y, theta_rad, psi_rad], speed_rad_s, beta0=last["beta"])
-        count[0] += 1
-        count[1] += r.reynolds_solves
-        if np.isfinite(r.fy_n):
-            last["beta"] = r.tilt_rad
-        return r.fy_n + load_n
+    The bracketed Brent search of :func:`solver.forces.statics.axial_equilibrium` (the one
+    axial-equilibrium mechanism, for every force model) on the direct solver, the pad tilts
+    warm-started from state to state (from ``beta0`` first); adds the bearing state at the
+    root and the work counters."""
+    from solver.forces.reynolds import ReynoldsForceModel
+    from solver.forces.statics import axial_equilibrium
 
-    y0 = similarity_y(spec, speed_rad_s, load_n) if y_guess is None else y_guess
-    y0 = float(np.clip(y0, -y_max * 0.999, y_max * 0.999))
-    w = BRACKET_START
-    a, b = max(y0 - w, -y_max), min(y0 + w, y_max)
-    ga, gb = g(a), g(b)
-    while np.isfinite(ga) and np.isfinite(gb) and ga * gb > 0:
-        w *= 4.0
-        if ga < 0:  # root below a (g decreases with y)
-            if a <= -y_max:
-                break
-            b, gb = a, ga
-            a = max(y0 - w, -y_max)
-            ga = g(a)
-        else:
-            if b >= y_max:
-                break
-            a, ga = b, gb
-            b = min(y0 + w, y_max)
-            gb = g(b)
-    if not (np.isfinite(ga) and np.isfinite(gb)) or ga * gb > 0:
-        return Equilibrium(
-            load_n, theta_rad, psi_rad, math.nan, None, Status.NO_ROOT,
-            f"no equilibrium for {load_n / 1e3:.1f} kN inside |y| < {y_max * 1e6:.1f} µm",
-            count[0], count[1],
-        )  # fmt: skip
-    y = float(brentq(g, a, b, xtol=Y_XTOL, rtol=1e-12))
-    res = bearing.evaluate(spec, [y, theta_rad, psi_rad], speed_rad_s, beta0=last["beta"])
-    count[0] += 1
-    count[1] += res.reynolds_solves
-    status = res.status
-    return Equilibrium(load_n, theta_rad, psi_rad, y, res, status, res.message, count[0], count[1])
+    model = ReynoldsForceModel(spec, beta0=beta0)
+    root = axial_equilibrium(model, spec, load_n, speed_rad_s, theta_rad, psi_rad,
+                             y_guess=y_guess)  # fmt: skip
+    if root.status is Status.NO_ROOT:
+        return Equilibrium(load_n, theta_rad, psi_rad, math.nan, None, root.status,
+                           root.message, root.evaluations, model.reynolds_solves)  # fmt: skip
+    res = model.last_result  # the evaluation at the root
+    return Equilibrium(load_n, theta_rad, psi_rad, root.y_m, res, res.status, res.message,
+                       root.evaluations, model.reynolds_solves)  # fmt: skip
 
 
 def force_jacobian(

@@ -35,7 +35,10 @@ Implementation: the sweeps run in one numba kernel (:func:`_newton_kernel`); eac
 gathers the unconverged pads of all pad shapes of the call (same grid counts, e.g. both
 sides of the bearing) into lanes of at most ``MAX_LANES`` and factors them together
 (:mod:`solver.thrust.reynolds`, ``*_lanes``). The per-pad logic is the scalar Newton above,
-so a pad's iterates do not depend on which pads share its batch.
+so a pad's iterates do not depend on which pads share its batch. The same kernels exist in
+numpy and LAPACK (:mod:`solver.thrust._pad_numpy`, same answers to ~1e-12, same sweeps);
+:func:`solver._jit.use_compiled` picks the path per call, so that a first use never waits
+for numba's compiler (``docs/thrust_bearing.md``).
 """
 
 from __future__ import annotations
@@ -46,7 +49,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from solver import _jit
 from solver.status import SolverError, Status
+from solver.thrust import _pad_numpy
 from solver.thrust import reynolds as rey
 
 NEWTON_MAX_ITER = 40  # sweeps; a failing pad is reported, never returned silently
@@ -90,18 +95,34 @@ def _full(grid: rey.PadGrid, a: np.ndarray, fill=0.0) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=64)
+def _arc_nodes(grid: rey.PadGrid) -> tuple[np.ndarray, ...]:
+    """``(xi, eta)`` of the nodes on the inner and outer arcs, (n_t+1, 2) each, and masks
+    of the flattened arc nodes with ``eta < 0``, ``eta > 0`` and on the pivot line.
+
+    Along a radial grid line the film ``h0 + g_xi xi + g_eta eta`` is linear in r (xi and
+    eta are r times functions of the angle), and so is ``h + beta eta``: its extremes over
+    the line's nodes, and the tilts that keep them above a floor, are decided at the two
+    end nodes. The minimum film and the tilt bounds are therefore exact on these nodes."""
+    xi, eta = grid.xi[:, [0, -1]], grid.eta[:, [0, -1]]
+    e = eta.ravel()
+    on_line = np.abs(e) < 1e-14 * grid.r_outer_m
+    return xi, eta, e < 0, e > 0, on_line
+
+
 def tilt_bounds(grid: rey.PadGrid, h0, g_xi, g_eta):
-    """Tilts (beta_lo, beta_hi) keeping every node film above the floor; and the pivot film."""
-    hc = rey.plane(h0, g_xi, g_eta, grid.xi, grid.eta).reshape(h0.shape[0], -1)
-    eta = grid.eta.ravel()
+    """Tilts (beta_lo, beta_hi) keeping every node film above the floor; and the pivot film
+    (decided on the arc nodes, :func:`_arc_nodes`)."""
+    xi_a, eta_a, neg, pos, on_line = _arc_nodes(grid)
+    hc = rey.plane(h0, g_xi, g_eta, xi_a, eta_a).reshape(h0.shape[0], -1)
+    eta = eta_a.ravel()
     r_m = 0.5 * (grid.r_inner_m + grid.r_outer_m)
     h_piv = h0 + g_xi * r_m
     floor = H_FLOOR_FRACTION * np.abs(h_piv)[:, None]
     room = hc - floor
-    with np.errstate(divide="ignore", invalid="ignore"):
-        hi = np.where(eta < 0, room / -eta, np.inf).min(axis=1)
-        lo = np.where(eta > 0, -room / eta, -np.inf).max(axis=1)
-    on_line = np.abs(eta) < 1e-14 * grid.r_outer_m
+    P = h0.shape[0]
+    hi = (room[:, neg] / -eta[neg]).min(axis=1) if neg.any() else np.full(P, np.inf)
+    lo = (-room[:, pos] / eta[pos]).max(axis=1) if pos.any() else np.full(P, -np.inf)
     ok = (room[:, on_line] > 0).all(axis=1) & (lo < hi)
     return lo, hi, h_piv, ok
 
@@ -111,21 +132,31 @@ def tilt_bounds(grid: rey.PadGrid, h0, g_xi, g_eta):
 
 @lru_cache(maxsize=64)
 def _geometry(grids: tuple[rey.PadGrid, ...], mu_of_frac) -> tuple[np.ndarray, ...]:
-    """Contiguous per-shape arrays of the kernels, stacked over the shapes (G, ...)."""
+    """Contiguous per-shape arrays of the kernels, stacked over the shapes (G, ...):
+    face coordinates ``xi_rf, eta_rf, xi_tf, eta_tf``, interior ``xi, eta``, cell areas,
+    face factors ``k_rf, k_tf`` (:func:`face_factors`) and the Couette factor per node."""
     g0 = grids[0]
     if any((g.n_r, g.n_t) != (g0.n_r, g0.n_t) for g in grids):
         raise ValueError("pad shapes solved together must have the same grid counts")
     parts = []
     for g in grids:
-        mu_rf, mu_tf = _mu_fields(g, mu_of_frac)
+        k_rf, k_tf = face_factors(g, mu_of_frac)
         parts.append(
             (
                 g.xi_rf, g.eta_rf, g.xi_tf, g.eta_tf, g.interior(g.xi), g.interior(g.eta),
-                g.weight, g.g_r, g.g_t, g.couette,
-                np.broadcast_to(mu_rf, g.xi_rf.shape), np.broadcast_to(mu_tf, g.xi_tf.shape),
+                g.weight, k_rf, k_tf, np.broadcast_to(g.couette, g.weight.shape),
             )
         )  # fmt: skip
     return tuple(np.ascontiguousarray(np.stack(a).astype(float)) for a in zip(*parts, strict=True))
+
+
+def face_factors(grid: rey.PadGrid, mu_of_frac) -> tuple[np.ndarray, np.ndarray]:
+    """``(g_r / (12 mu), g_t / (12 mu))`` at the radial and circumferential faces, so that
+    a face coefficient is ``h^3`` times its factor (a product, no division per sweep)."""
+    mu_rf, mu_tf = _mu_fields(grid, mu_of_frac)
+    k_rf = np.broadcast_to(grid.g_r / (12.0 * mu_rf), grid.xi_rf.shape)
+    k_tf = np.broadcast_to(grid.g_t / (12.0 * mu_tf), grid.xi_tf.shape)
+    return k_rf, k_tf
 
 
 # ------------------------------------------------------------------------ kernels
@@ -147,7 +178,7 @@ def _view(buf, shape):
 def _lanes(shape_of, planes, bdot, beta, ids, nl):
     """Per-lane shape index and film coefficients (h0, g_xi, g_eta + beta, h0dot, g_xidot,
     g_etadot + betadot) of the pads ``ids``; dummy lanes: shape 0, unit film, no motion."""
-    sl = np.zeros(nl, np.int64)
+    sl = np.zeros(nl, np.uint64)  # unsigned: no wraparound test in the lane loops
     c = np.zeros((6, nl))
     c[0, :] = 1.0
     for p in range(ids.size):
@@ -163,7 +194,7 @@ def _lanes(shape_of, planes, bdot, beta, ids, nl):
 @rey.jit
 def _assemble(geo, sl, c, ids, omega, act, h_rf, a_r, h_tf, a_t, b, actl):
     """Face films and coefficients, right-hand side and start cavitated set of a batch."""
-    xi_rf, eta_rf, xi_tf, eta_tf, xi_i, eta_i, wgt, g_r, g_t, cou, mu_rf, mu_tf = geo
+    xi_rf, eta_rf, xi_tf, eta_tf, xi_i, eta_i, wgt, k_rf, k_tf, cou = geo
     m, q1, nl = a_r.shape
     q = q1 - 1
     for j in range(m):
@@ -172,45 +203,59 @@ def _assemble(geo, sl, c, ids, omega, act, h_rf, a_r, h_tf, a_t, b, actl):
                 s = sl[p]
                 h = c[0, p] + c[1, p] * xi_rf[s, j, i] + c[2, p] * eta_rf[s, j, i]
                 h_rf[j, i, p] = h
-                a_r[j, i, p] = (h * h * h / (12.0 * mu_rf[s, j, i])) * g_r[s, i]
+                a_r[j, i, p] = h * h * h * k_rf[s, j, i]
     for j in range(m + 1):
         for i in range(q):
             for p in range(nl):
                 s = sl[p]
                 h = c[0, p] + c[1, p] * xi_tf[s, j, i] + c[2, p] * eta_tf[s, j, i]
                 h_tf[j, i, p] = h
-                a_t[j, i, p] = (h * h * h / (12.0 * mu_tf[s, j, i])) * g_t[s, i]
+                a_t[j, i, p] = h * h * h * k_tf[s, j, i]
     for j in range(m):
         for i in range(q):
             for p in range(nl):
                 s = sl[p]
                 hdot = c[3, p] + c[4, p] * xi_i[s, j, i] + c[5, p] * eta_i[s, j, i]
-                couette = -omega * cou[s, i] * (h_tf[j + 1, i, p] - h_tf[j, i, p])
+                couette = -omega * cou[s, j, i] * (h_tf[j + 1, i, p] - h_tf[j, i, p])
                 b[j, i, p] = couette - hdot * wgt[s, j, i]
-                actl[j, i, p] = act[ids[p], j, i] if p < ids.size else True
+    for p in range(nl):  # pad outermost: the pad arrays are read contiguously
+        if p < ids.size:
+            u = ids[p]
+            for j in range(m):
+                for i in range(q):
+                    actl[j, i, p] = act[u, j, i]
+        else:
+            for j in range(m):
+                for i in range(q):
+                    actl[j, i, p] = True
 
 
 @rey.jit
 def _film_derivative_rhs(geo, sl, omega, coord, h_rf, a_r, h_tf, a_t, p, actl, da_r, da_t, out):
     """``out = db/dc - (dA/dc) p`` (zero on cavitated nodes) for the film coefficient ``c``
     of the face coordinate ``coord`` (0: h0, unit; 1: g_xi, xi; 2: g_eta and the tilt,
-    eta); ``dk/dc = 3 k / h * coordinate``. ``da_r``, ``da_t``: work arrays."""
+    eta); ``dk/dc = 3 h^2 k_face * coordinate`` (:func:`face_factors`). ``da_r``, ``da_t``:
+    work arrays."""
     xi_rf, eta_rf, xi_tf, eta_tf = geo[0], geo[1], geo[2], geo[3]
-    cou = geo[9]
+    k_rf, k_tf, cou = geo[7], geo[8], geo[9]
     m, q1, nl = a_r.shape
     q = q1 - 1
+    x_rf = xi_rf if coord == 1 else eta_rf
+    x_tf = xi_tf if coord == 1 else eta_tf
     for j in range(m):
         for i in range(q1):
             for p_ in range(nl):
                 s = sl[p_]
-                x = 1.0 if coord == 0 else (xi_rf[s, j, i] if coord == 1 else eta_rf[s, j, i])
-                da_r[j, i, p_] = 3.0 * a_r[j, i, p_] / h_rf[j, i, p_] * x
+                h = h_rf[j, i, p_]
+                x = 1.0 if coord == 0 else x_rf[s, j, i]
+                da_r[j, i, p_] = 3.0 * h * h * k_rf[s, j, i] * x
     for j in range(m + 1):
         for i in range(q):
             for p_ in range(nl):
                 s = sl[p_]
-                x = 1.0 if coord == 0 else (xi_tf[s, j, i] if coord == 1 else eta_tf[s, j, i])
-                da_t[j, i, p_] = 3.0 * a_t[j, i, p_] / h_tf[j, i, p_] * x
+                h = h_tf[j, i, p_]
+                x = 1.0 if coord == 0 else x_tf[s, j, i]
+                da_t[j, i, p_] = 3.0 * h * h * k_tf[s, j, i] * x
     rey.operator_lanes(da_r, da_t, p, out)
     for j in range(m):
         for i in range(q):
@@ -218,10 +263,8 @@ def _film_derivative_rhs(geo, sl, omega, coord, h_rf, a_r, h_tf, a_t, p, actl, d
                 s = sl[p_]
                 if coord == 0:
                     db = 0.0  # a uniform film change leaves the Couette term unchanged
-                elif coord == 1:
-                    db = -omega * cou[s, i] * (xi_tf[s, j + 1, i] - xi_tf[s, j, i])
                 else:
-                    db = -omega * cou[s, i] * (eta_tf[s, j + 1, i] - eta_tf[s, j, i])
+                    db = -omega * cou[s, j, i] * (x_tf[s, j + 1, i] - x_tf[s, j, i])
                 out[j, i, p_] = 0.0 if actl[j, i, p_] else db - out[j, i, p_]
 
 
@@ -437,13 +480,16 @@ def _newton_kernel(
                     beta[u] = new_beta
                     keep[n_keep] = u
                     n_keep += 1
-            # back to the pads: a converged pad keeps the set it was solved with
-            for j in range(m):
-                for i in range(q):
-                    for p_ in range(ids.size):
-                        u = ids[p_]
-                        p_out[u, j, i] = p[j, i, p_] + corr[p_] * dp[j, i, p_]
-                        act[u, j, i] = actl[j, i, p_] if done[p_] else new_act[j, i, p_]
+            # back to the pads: a converged pad keeps the set it was solved with (pad
+            # outermost: the pad arrays are written contiguously)
+            for p_ in range(ids.size):
+                u = ids[p_]
+                cp = corr[p_]
+                src = actl if done[p_] else new_act
+                for j in range(m):
+                    for i in range(q):
+                        p_out[u, j, i] = p[j, i, p_] + cp * dp[j, i, p_]
+                        act[u, j, i] = src[j, i, p_]
             if equilibrate and want_gradient:
                 _tilt_gradient(geo, sl, ids, omega, h_rf, a_r, h_tf, a_t, p, actl, lam,
                                dmdb, conv, gradient, ws)  # fmt: skip
@@ -455,16 +501,17 @@ def _newton_kernel(
 def _tilt_gradient(geo, sl, ids, omega, h_rf, a_r, h_tf, a_t, p, actl, lam, dmdb, conv,
                    gradient, ws):  # fmt: skip
     """``d beta / d planes = -(dM/d planes) / (dM/d beta)`` of the pads of this batch that
-    converged, with ``dM/dc = lam . (db/dc - dA/dc p)`` (adjoint ``lam`` of M)."""
+    converged, with ``dM/dc = lam . (db/dc - dA/dc p)`` (adjoint ``lam`` of M). For the
+    film-rate coefficients ``db/dc = -(cell area) (1, xi, eta)`` and dA/dc = 0, so their
+    three terms are the area moments of ``lam`` (zero on cavitated nodes): one pass."""
     m, q, nl = p.shape
     src = _view(ws[5][5 * m * q * nl :], (m, q, nl))
-    for k in (0, 1, 3, 4, 5):
-        if k < 2:
-            _film_derivative_rhs(geo, sl, omega, k, h_rf, a_r, h_tf, a_t, p, actl,
-                                 ws[2][: a_r.size].reshape(a_r.shape),
-                                 ws[3][: a_t.size].reshape(a_t.shape), src)  # fmt: skip
-        else:
-            _area_moment(geo, sl, k - 3, actl, -1.0, src)
+    rates = np.empty((3, nl))
+    _lane_sums(geo, sl, lam, rates)
+    for k in (0, 1):
+        _film_derivative_rhs(geo, sl, omega, k, h_rf, a_r, h_tf, a_t, p, actl,
+                             ws[2][: a_r.size].reshape(a_r.shape),
+                             ws[3][: a_t.size].reshape(a_t.shape), src)  # fmt: skip
         acc = np.zeros(nl)
         for j in range(m):
             for i in range(q):
@@ -474,6 +521,11 @@ def _tilt_gradient(geo, sl, ids, omega, h_rf, a_r, h_tf, a_t, p, actl, lam, dmdb
             u = ids[p_]
             if conv[u] and dmdb[u] < 0:
                 gradient[u, k] = -acc[p_] / dmdb[u]
+    for p_ in range(ids.size):
+        u = ids[p_]
+        if conv[u] and dmdb[u] < 0:
+            for r in range(3):
+                gradient[u, 3 + r] = rates[r, p_] / dmdb[u]
 
 
 @rey.jit
@@ -586,7 +638,8 @@ def solve_pad_sets(
     conv = np.zeros(Pt, bool)
     iters = np.zeros(Pt, np.int64)
     gradient = np.zeros((Pt, 6))
-    solves, spd = _newton_kernel(
+    kernel = _newton_kernel if _jit.use_compiled(Pt) else _pad_numpy.newton
+    solves, spd = kernel(
         geo, cat["shape"], cat["planes"], cat["bdot"], float(omega), bool(equilibrate), beta,
         cat["lo"].copy(), cat["hi"].copy(), cat["scale"], cat["ok"], act, p_out, load, s_xi,
         s_eta, dmdb, conv, iters, gradient, bool(tilt_gradient and equilibrate),
@@ -602,7 +655,8 @@ def solve_pad_sets(
         sl = slice(start, start + P)
         start += P
         pl = cat["planes"][sl]
-        film_nodes = rey.plane(pl[:, 0], pl[:, 1], pl[:, 2] + beta[sl], grid.xi, grid.eta)
+        xi_a, eta_a = (grid.xi, grid.eta) if fields else _arc_nodes(grid)[:2]
+        film_nodes = rey.plane(pl[:, 0], pl[:, 1], pl[:, 2] + beta[sl], xi_a, eta_a)
         sol = dict(
             beta=beta[sl],
             load_n=load[sl],
@@ -678,7 +732,8 @@ def film_sensitivities(grids, planes_list, omega: float, mu_of_frac, betas, acti
     beta = np.ascontiguousarray(np.concatenate([np.asarray(b, float) for b in betas]))
     act = np.ascontiguousarray(np.concatenate([np.asarray(a, bool) for a in actives]))
     out = np.zeros((beta.size, 3, 6))
-    solves, spd = _sensitivity_kernel(
+    kernel = _sensitivity_kernel if _jit.use_compiled(beta.size) else _pad_numpy.sensitivities
+    solves, spd = kernel(
         geo, shape_of, np.ascontiguousarray(planes), np.zeros(beta.size), beta, act,
         float(omega), out, _workspace(*act.shape[1:]),
     )  # fmt: skip
@@ -707,3 +762,39 @@ def aligned_tilt_factor(grid: rey.PadGrid, mu_of_frac) -> float:
 
     ``mu_of_frac`` must be hashable (e.g. a bound method of a frozen spec) for caching."""
     return _aligned_factor(grid, mu_of_frac)
+
+
+def warm_kernels() -> dict[str, float]:
+    """Run every compiled kernel once on tiny pads (two shapes of 3 x 4 intervals), so that
+    numba compiles, or loads from its cache, each signature the solver uses: the Newton
+    kernel (cold, warm with the tilt predictor, fixed tilts), the film sensitivities and
+    the lane band Cholesky. Seconds per step (:func:`solver._jit.warm`)."""
+    import time
+
+    def mu(frac):
+        return 0.02 - 0.01 * np.asarray(frac)
+
+    grids = (rey.pad_grid(0.1, 0.2, 0.4, 0.6, 3, 4), rey.pad_grid(0.1, 0.15, 0.3, 0.6, 3, 4))
+    z = np.zeros(2)
+    planes = [(np.full(2, 1e-4), np.array([1e-5, -1e-5]), z, np.array([0.0, 1e-3]), z, z)] * 2
+    times = {}
+    t0 = time.perf_counter()
+    sols = solve_pad_sets(grids, planes, 100.0, mu)
+    times["newton (cold)"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    solve_pad_sets(grids, planes, 100.0, mu, betas=[s.beta for s in sols],
+                   actives=[s.active for s in sols], tilt_gradient=True, fields=True)  # fmt: skip
+    solve_pad_sets(grids, planes, 100.0, mu, betas=[s.beta for s in sols], equilibrate=False)
+    times["newton (warm, fixed tilt)"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    film_sensitivities(grids, planes, 100.0, mu, [s.beta for s in sols],
+                       [s.active for s in sols])  # fmt: skip
+    times["film sensitivities"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    g = grids[0]
+    h = rey.plane(np.full(2, 1e-4), z, np.full(2, 1e-4), g.xi_rf, g.eta_rf)
+    ht = rey.plane(np.full(2, 1e-4), z, np.full(2, 1e-4), g.xi_tf, g.eta_tf)
+    a_r, a_t = rey.conductances(g, h, ht, 0.02, 0.02)
+    rey.solve_lcp(a_r, a_t, rey.couette_rhs(g, 100.0, ht))
+    times["lane band Cholesky"] = time.perf_counter() - t0
+    return times

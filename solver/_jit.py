@@ -1,0 +1,308 @@
+"""Compiled kernels without a compile stall at first use (issue 10).
+
+The Reynolds pad kernels (:mod:`solver.thrust.pad`, :mod:`solver.thrust.reynolds`) are
+numba functions with ``cache=True``: compiled once per installation (about 20-30 s of CPU)
+into numba's on-disk cache (``solver/thrust/__pycache__``, or ``NUMBA_CACHE_DIR``, or the
+user cache when the tree is read-only), loaded in ~0.3 s by every later process. This
+module decides, per kernel call, whether to run the compiled kernels or their numpy twin
+(:mod:`solver.thrust._pad_numpy`: the same algorithm, the same answers to ~1e-12, about 3-5x
+slower per state), so that the first use of a fresh installation never waits for the
+compiler.
+
+Modes (:func:`mode`; the environment variable ``SSV_JIT`` overrides the default):
+
+- ``compiled`` (the library default): always the compiled kernels. A process that finds
+  the cache cold compiles them at first use, under a file lock: a second process waiting
+  for the same compilation (e.g. the other Dask worker) loads the result instead of
+  compiling again.
+- ``auto``: the compiled kernels once they are ready (loaded in this process, or the disk
+  cache is warm), the numpy path until then, for calls of at most :data:`NUMPY_MAX_PADS`
+  pads (one or two states: the CLI, the explorer, an integrator's step); larger batches
+  (dataset chunks, ``evaluate_many``) wait for the compiled kernels, whose throughput
+  matters more than the wait, and which keeps a batch run on one path.
+  :func:`warm_in_background` switches a process to this mode.
+- ``numpy``: always the numpy path (no numba compilation at all).
+
+The background precompile: :func:`warm_in_background` (the one-line hook of the entry
+points, ``ssv`` and the explorer) starts ``python -m solver._jit warm`` in a subprocess
+unless the cache is already warm, and returns at once. The subprocess compiles every
+kernel signature the solver uses on a tiny problem, filling numba's cache, then writes a
+stamp file beside the cache; the calling process keeps computing on the numpy path and
+switches to the compiled kernels at its first call after the stamp appears (loading them
+costs ~0.3 s once). The stamp records numba's version, the Python version, the CPU and the
+size and modification time of the kernel sources (what numba's cache index keys on), so a
+changed source or another machine reads as a cold cache. ``python -m solver._jit status``
+prints the state. Where no cache location is writable nothing is started and the kernels
+are compiled in the process at first use (the only case with a stall).
+
+``import solver`` stays free of side effects: nothing here runs at import time; numba is
+imported only by the kernel modules.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+ENV = "SSV_JIT"
+MODES = ("compiled", "auto", "numpy")
+NUMPY_MAX_PADS = 64  # auto mode: calls of at most this many pads run on numpy while cold
+STAMP_NAME = "ssv-jit-stamp.json"
+LOCK_NAME = "ssv-jit.lock"
+KERNEL_SOURCES = ("solver/thrust/reynolds.py", "solver/thrust/pad.py",
+                  "solver/forces/_similarity_kernel.py")  # fmt: skip
+
+_state: dict = {"mode": None, "warm_ok": False, "child": None, "ensured": False}
+_lock = threading.Lock()
+
+
+def mode() -> str:
+    """The current mode: :func:`set_mode`'s, else ``$SSV_JIT``, else ``compiled``."""
+    if _state["mode"] is not None:
+        return _state["mode"]
+    env = os.environ.get(ENV, "").strip().lower()
+    if env and env not in MODES:
+        raise ValueError(f"{ENV}={env!r}: expected one of {', '.join(MODES)}")
+    return env or "compiled"
+
+
+def set_mode(value: str | None) -> None:
+    """Set the mode of this process (``None``: back to ``$SSV_JIT`` or the default)."""
+    if value is not None and value not in MODES:
+        raise ValueError(f"jit mode must be one of {MODES} or None, got {value!r}")
+    _state["mode"] = value
+
+
+def _root() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def cache_dir() -> Path | None:
+    """numba's cache directory of the pad kernels, or None where nothing can be cached."""
+    from solver.thrust import pad
+
+    path = getattr(getattr(pad._newton_kernel, "_cache", None), "_cache_path", None)
+    return Path(path) if path else None
+
+
+def _key() -> dict:
+    import llvmlite.binding as ll
+    import numba
+
+    files = {}
+    for rel in KERNEL_SOURCES:
+        try:
+            st = (_root() / rel).stat()
+        except OSError:  # a kernel module this installation does not ship
+            files[rel] = None
+            continue
+        files[rel] = [st.st_mtime, st.st_size]
+    return {
+        "numba": numba.__version__,
+        "python": sys.version,
+        "cpu": numba.config.CPU_NAME or ll.get_host_cpu_name(),
+        "features": numba.config.CPU_FEATURES or "",
+        "sources": files,
+    }
+
+
+def cache_warm() -> bool:
+    """Whether the on-disk cache holds every pad kernel for this installation (the stamp
+    written by :func:`warm` matches the sources, numba, Python and CPU)."""
+    if _state["warm_ok"]:
+        return True
+    d = cache_dir()
+    if d is None:
+        return False
+    try:
+        ok = json.loads((d / STAMP_NAME).read_text()) == _key()
+    except (OSError, ValueError):
+        return False
+    _state["warm_ok"] = ok
+    return ok
+
+
+def loaded() -> bool:
+    """Whether the main pad kernel is compiled or loaded in this process."""
+    from solver.thrust import pad
+
+    return bool(pad._newton_kernel.signatures)
+
+
+@contextlib.contextmanager
+def _file_lock(blocking: bool = True):
+    """An exclusive lock on the cache directory (yields False if not acquired)."""
+    d = cache_dir()
+    if d is None:
+        yield True
+        return
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no cross-process lock, numba's writes are atomic
+        yield True
+        return
+    d.mkdir(parents=True, exist_ok=True)
+    with open(d / LOCK_NAME, "a+") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _ensure_compiled() -> None:
+    """Compiled mode, first call: load the kernels, or compile them under the lock (a
+    process that waited for another one's compilation then loads its result)."""
+    if _state["ensured"]:
+        return
+    with _lock:
+        if _state["ensured"]:
+            return
+        if not loaded() and cache_dir() is not None and not cache_warm():
+            with _file_lock():
+                _state["warm_ok"] = False
+                if not cache_warm():
+                    warm()
+        _state["ensured"] = True
+
+
+def _child_running() -> bool:
+    child = _state["child"]
+    return child is not None and child.poll() is None
+
+
+def use_compiled(n_pads: int) -> bool:
+    """The path of a kernel call on ``n_pads`` pads: True for the compiled kernels."""
+    m = mode()
+    if m == "numpy":
+        return False
+    if m == "auto" and not loaded() and cache_dir() is not None and not cache_warm():
+        child = _state["child"]
+        if child is None:
+            warm_in_background()
+            child = _state["child"]
+        # numpy while the compilation runs; if it ended without a warm cache (it failed),
+        # compile here as the compiled mode does
+        if n_pads <= NUMPY_MAX_PADS and child is not None and child.poll() is None:
+            return False
+    _ensure_compiled()
+    return True
+
+
+def warm_in_background() -> bool:
+    """Start the background precompile unless the kernels are ready, and then switch this
+    process to ``auto`` (numpy until the compiled kernels are ready; an explicit
+    ``$SSV_JIT`` or :func:`set_mode` wins). Returns at once; True when a subprocess runs.
+    The hook of the entry points: call it first thing in a command or server."""
+    if mode() == "numpy" or cache_dir() is None or cache_warm() or loaded():
+        return False
+    with _lock:
+        if _child_running():
+            return True
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(
+            [str(_root())] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])
+        )
+        env[ENV] = "compiled"
+        try:
+            _state["child"] = subprocess.Popen(
+                [sys.executable, "-m", "solver._jit", "warm", "--quiet"],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                env=env, close_fds=True, start_new_session=True,
+            )  # fmt: skip
+        except OSError:  # no subprocess: the kernels compile at first use, as before
+            return False
+        if _state["mode"] is None and not os.environ.get(ENV):
+            _state["mode"] = "auto"
+    return True
+
+
+def wait(timeout_s: float | None = None) -> bool:
+    """Wait for this process's background precompile; True when the cache is warm."""
+    child = _state["child"]
+    if child is not None:
+        try:
+            child.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            return False
+    return cache_warm()
+
+
+def warm() -> dict[str, float]:
+    """Compile (or load) every kernel signature the solver uses, in this process, and write
+    the stamp. Returns the seconds per step. The work is tiny: the signatures depend on
+    the array types only, not on the grid size."""
+    from solver.thrust import pad
+
+    key = _key()  # the sources as compiled: one edited meanwhile reads as cold afterwards
+    prev = _state["mode"]
+    _state["mode"] = "compiled"
+    _state["ensured"] = True  # this is the compilation the lock protects
+    try:
+        times = pad.warm_kernels()
+        from solver.forces import similarity  # its kernel: solver.forces._similarity_kernel
+
+        times["similarity kernel"] = similarity.precompile()
+    finally:
+        _state["mode"] = prev
+    d = cache_dir()
+    if d is not None:
+        d.mkdir(parents=True, exist_ok=True)
+        tmp = d / f"{STAMP_NAME}.{os.getpid()}"
+        tmp.write_text(json.dumps(key))
+        os.replace(tmp, d / STAMP_NAME)
+        _state["warm_ok"] = True
+    return times
+
+
+def status() -> dict:
+    """Mode, cache directory, whether the cache is warm and the kernels loaded."""
+    d = cache_dir()
+    return {"mode": mode(), "cache_dir": None if d is None else str(d),
+            "cache_warm": cache_warm(), "loaded": loaded(),
+            "background": _child_running()}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m solver._jit warm [--quiet]`` or ``python -m solver._jit status``."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    if not args or args[0] not in ("warm", "status"):
+        print("usage: python -m solver._jit warm [--quiet] | status", file=sys.stderr)
+        return 2
+    if args[0] == "status":
+        print(json.dumps(status(), indent=2))
+        return 0
+    quiet = "--quiet" in args[1:]
+    t0 = time.process_time()
+    if cache_dir() is None:
+        print("no writable numba cache location: kernels compile in each process",
+              file=sys.stderr)  # fmt: skip
+        return 1
+    with _file_lock():
+        _state["warm_ok"] = False
+        if cache_warm():
+            if not quiet:
+                print("cache already warm:", cache_dir())
+            return 0
+        times = warm()
+    if not quiet:
+        for name, s in times.items():
+            print(f"{name:<32} {s:7.2f} s")
+        print(f"kernels compiled into {cache_dir()} in {time.process_time() - t0:.1f} s CPU")
+    return 0
+
+
+if __name__ == "__main__":  # run as solver._jit, not as a second copy named __main__
+    from solver._jit import main as _main
+
+    sys.exit(_main())
