@@ -1,16 +1,17 @@
 """Benchmark of the ``interpolator`` force model (issue 10): ``python benchmarks/interpolator.py``.
 
 Prints the median cost per state (single states, batches of 10 000; forces only and with
-the analytic Jacobian). Options:
+the Jacobian) for each damping mode (``state``, ``load-path``, ``off``). Options:
 
 - ``--accuracy N``: errors against Reynolds (relative to each output's range over the set;
   median / 95th percentile, all states and ``|y| > 130 µm``) on independent uniform-random
   sets of N states: the whole barrel (y uniform, the tilt uniform over the barrel's disc at
   that y) and the design space of the other surrogates (``solver.doe``: |θ|, |ψ| ≤ 2e-4 rad
   cut by the barrel); each static (zero rates) and with uniform-random rates in their
-  ranges (the full model F_static − C(y) q̇);
+  ranges (the full model with the tabulated squeeze response, ``state``, and with the
+  reference's C(y), ``load-path``);
 - ``--statics``: the S-curve y(F_s) at −200 … +50 kN, tilt 0 and 1e-4 rad, and the axial
-  frequency from K_yy, C_yy with the rotor mass, against Reynolds.
+  frequency from K_yy, C_yy with the rotor mass, against Reynolds (both damping modes).
 
 Reynolds states go through ``evaluate_many(..., workers=--workers)``.
 """
@@ -106,31 +107,38 @@ def print_accuracy(spec, model, n: int, seed: int, workers: int) -> None:
     }
     print(f"\naccuracy: error / range of the output over the set, % (N = {n} per set, "
           f"seed {seed}); Reynolds-failed states not scored")  # fmt: skip
-    print(f"{'set':26s} {'scored':>6s} {'flag':>4s} | {'median F_y  M_x  M_z':>22s} | "
+    print(f"{'set, damping':36s} {'scored':>6s} {'flag':>4s} | {'median F_y  M_x  M_z':>22s} | "
           f"{'p95 F_y  M_x  M_z':>22s} | {'|y|>130µm med':>20s} | {'p95':>20s}")  # fmt: skip
     for label, q in sets.items():
         ts = test_set(spec, q, workers)
-        a = accuracy(model, ts)
-        f = lambda v: " ".join(f"{100 * x:6.3f}" for x in v)  # noqa: E731
-        print(f"{label:26s} {a.n_scored:6d} {a.n_flagged:4d} | {f(a.median)} | {f(a.p95)} | "
-              f"{f(a.median_ends)} | {f(a.p95_ends)}   (Reynolds {ts.seconds:.0f} s, "
-              f"{a.n_ends} at the ends)")  # fmt: skip
+        modes = ("state", "load-path", "off") if "rates" in label else ("state",)
+        for mode in modes:
+            a = accuracy(model.with_damping(mode), ts)
+            f = lambda v: " ".join(f"{100 * x:6.3f}" for x in v)  # noqa: E731
+            name = f"{label}{', ' + mode if len(modes) > 1 else ''}"
+            print(f"{name:36s} {a.n_scored:6d} {a.n_flagged:4d} | {f(a.median)} | "
+                  f"{f(a.p95)} | {f(a.median_ends)} | {f(a.p95_ends)}   (Reynolds "
+                  f"{ts.seconds:.0f} s, {a.n_ends} at the ends)")  # fmt: skip
 
 
 def print_statics(spec, model, mass: float) -> None:
     loads = np.linspace(-200e3, 50e3, 11)
-    print("\nS-curve and axial frequency (interpolator vs Reynolds)")
+    print("\nS-curve and axial frequency (interpolator, damping state, vs Reynolds; last "
+          "column: the frequency with the load-path C(y))")
+    lp = model.with_damping("load-path")
     print(f"{'tilt rad':>8s} {'F_s kN':>7s} | {'y_R µm':>8s} {'y_I µm':>8s} {'Δy µm':>7s} | "
-          f"{'f_R Hz':>7s} {'f_I Hz':>7s} {'Δf %':>6s}")  # fmt: skip
+          f"{'f_R Hz':>7s} {'f_I Hz':>7s} {'Δf %':>6s} | {'load-path Δf %':>14s}")  # fmt: skip
     for tilt in (0.0, 1e-4):
         r = static_curve(ReynoldsForceModel(spec), spec, OMEGA, loads, mass, tilt)
         i = static_curve(model, spec, OMEGA, loads, mass, tilt)
+        c = static_curve(lp, spec, OMEGA, loads, mass, tilt)
         for k, f in enumerate(loads):
+            fr = r.axial_frequency_hz[k]
             print(
                 f"{tilt:8.0e} {f / 1e3:7.0f} | {r.y_m[k] * 1e6:8.2f} {i.y_m[k] * 1e6:8.2f} "
-                f"{(i.y_m[k] - r.y_m[k]) * 1e6:7.3f} | {r.axial_frequency_hz[k]:7.2f} "
-                f"{i.axial_frequency_hz[k]:7.2f} "
-                f"{100 * (i.axial_frequency_hz[k] / r.axial_frequency_hz[k] - 1):6.2f}"
+                f"{(i.y_m[k] - r.y_m[k]) * 1e6:7.3f} | {fr:7.2f} "
+                f"{i.axial_frequency_hz[k]:7.2f} {100 * (i.axial_frequency_hz[k] / fr - 1):6.2f}"
+                f" | {100 * (c.axial_frequency_hz[k] / fr - 1):14.2f}"
             )
 
 
@@ -148,17 +156,21 @@ def main() -> None:
     q = barrel_states(spec, model, 10_000, rng, rates=True)
     print(
         f"interpolator: grid {model.grid.as_dict()['grid']} (NY NR NA), "
-        f"{model.cells.nbytes / 1e6:.0f} MB of cell coefficients; "
+        f"{model.cells.nbytes / 1e6:.0f} MB of cell coefficients; rate tables "
+        f"{model.rates.grid.as_dict()['grid']} x {model.rates.axis.n_levels} levels "
+        f"({model.rates.data.nbytes / 1e6:.0f} MB); "
         f"load average {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()})"
     )
     print(
-        f"{'cost per state, µs (median)':34s} {'single wall/CPU':>16s} {'batch 10k wall/CPU':>19s}"
+        f"{'cost per state, µs (median)':40s} {'single wall/CPU':>16s} {'batch 10k wall/CPU':>19s}"
     )
-    for label, m in (("forces", model), ("forces, undamped", model.with_damping(False))):
+    for label, m in (("forces, damping state", model),
+                     ("forces, damping load-path", model.with_damping("load-path")),
+                     ("forces, damping off", model.with_damping(False))):  # fmt: skip
         for jac in (False, True):
             ow, oc, bw, bc = cost(m, q, jac)
             name = label + (" + Jacobian" if jac else "")
-            print(f"{name:34s} {ow * 1e6:7.1f} / {oc * 1e6:6.1f} {bw * 1e6:9.2f} / {bc * 1e6:6.2f}")
+            print(f"{name:40s} {ow * 1e6:7.1f} / {oc * 1e6:6.1f} {bw * 1e6:9.2f} / {bc * 1e6:6.2f}")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     from solver.fe.assembly import assemble_structure
     from solver.model.rotor import load_rotor

@@ -128,9 +128,12 @@ def test_shipped_grid_matches_fresh_reynolds_states(spec, model):
     assert np.all(np.abs(fb.forces - ref.forces[ok]) < 2e-3 * scale)
 
 
-def test_damping_term_approximates_reynolds_at_small_rates(spec, model):
-    """F_static − C(y) q̇ against Reynolds at small rates about aligned states: the rate
-    part (F − F(q̇ = 0)) within 5 % (the fit is the zero-tilt linearization)."""
+def test_load_path_damping_approximates_reynolds_at_small_rates(spec, model):
+    """The reference's F_static − C(y) q̇ against Reynolds at small rates about aligned
+    states: the rate part (F − F(q̇ = 0)) within 5 % (the fit is the zero-tilt
+    linearization)."""
+    ref_model = model.with_damping("load-path")
+    assert ref_model.damping_mode == "load-path"
     q = np.zeros((3, 6))
     q[:, 0] = [-90e-6, 0.0, 110e-6]
     q[:, 3:] = [[0.02, 0.0, 0.0], [0.0, 0.01, -0.01], [-0.01, 0.005, 0.0]]
@@ -138,9 +141,39 @@ def test_damping_term_approximates_reynolds_at_small_rates(spec, model):
     still[:, 3:] = 0.0
     ref = evaluate_many(spec, np.vstack([q, still]), SPEED).forces
     d_ref = ref[:3] - ref[3:]
-    d_int = model.evaluate(q, SPEED).forces - model.evaluate(still, SPEED).forces
+    d_int = ref_model.evaluate(q, SPEED).forces - ref_model.evaluate(still, SPEED).forces
     big = np.abs(d_ref) > 0.05 * np.abs(d_ref).max(axis=1, keepdims=True)
     assert np.all(np.abs(d_int - d_ref)[big] < 0.05 * np.abs(d_ref)[big])
+
+
+def test_state_damping_matches_reynolds_at_large_rates_where_c_of_y_cannot(spec, model):
+    """The tabulated squeeze response (damping "state", the default) against fresh
+    Reynolds states with rates over their whole ranges, tilted and near the walls: the
+    rate part F − F(q̇ = 0) is nonlinear there (the opening film cavitates), which no
+    linear damping represents; the tables follow it."""
+    assert model.damping_mode == "state"
+    q = np.array([
+        [-140e-6, 2e-5, -1e-5, -0.3, 0.1, -0.05],  # closing the thin direct film fast
+        [-140e-6, 2e-5, -1e-5, 0.3, -0.1, 0.05],  # opening it: cavitated, F_y collapses
+        [135e-6, -3e-5, 4e-5, 0.35, 0.0, 0.12],
+        [10e-6, 1e-4, 5e-5, -0.05, 0.15, -0.1],
+        [-60e-6, -8e-5, 0.0, 0.012, -0.02, 0.03],
+    ])  # fmt: skip
+    still = q.copy()
+    still[:, 3:] = 0.0
+    ref = evaluate_many(spec, np.vstack([q, still]), SPEED)
+    assert not ref.failed.any()
+    d_ref = ref.forces[:5] - ref.forces[5:]
+    fb = model.evaluate(q, SPEED)
+    assert fb.ok.all()
+    d_int = fb.forces - model.evaluate(still, SPEED).forces
+    scale = np.abs(d_ref).max(axis=0)  # per output over these states
+    err = np.abs(d_int - d_ref) / scale
+    assert err.max() < 0.02, err  # measured 0.6 % (the fast closing at −140 µm)
+    lin = model.with_damping("load-path").evaluate(q, SPEED).forces - model.evaluate(
+        still, SPEED).forces  # fmt: skip
+    # C(y) misses the nonlinear response (measured: 92 % off for the opening film)
+    assert (np.abs(lin - d_ref) / scale).max() > 0.5
 
 
 def test_axial_equilibrium_on_the_interpolator_is_reynolds(spec, model):
@@ -189,6 +222,40 @@ def test_contract_shapes_order_statuses(spec, model):
     assert thin.min_film_m[0] <= spec.failure_film_m and "film" in thin.messages[0]
 
 
+def test_speed_and_bounds_accept_rounding_and_refuse_other_values(model):
+    """The trained speed computed another way (float32, 6 printed decimals) and states on
+    the barrel's bounds up to last-bit rounding are inside; 3601 rpm and a state 1e-7
+    beyond |y| = 160 µm are not, with messages whose digits show the difference."""
+    q = _fresh_states(model, 3, seed=11, rates=True)
+    exact = model.evaluate(q, SPEED).forces
+    for speed in (float(np.float32(SPEED)), round(SPEED, 6), 3600 * 2 * math.pi / 60):
+        fb = model.evaluate(q, speed)
+        assert fb.ok.all(), fb.messages
+        np.testing.assert_allclose(fb.forces, exact, rtol=1e-12)
+    other = model.evaluate(q, 3601 * math.pi / 30)
+    assert not other.ok.any() and np.isnan(other.forces).all()
+    assert "3601.0000 rpm" in other.messages[0] and "3600.0000 rpm" in other.messages[0]
+    assert not model.evaluate(q[0], 3601 * math.pi / 30).ok[0]  # the single-state path
+    g = model.grid
+    y_max = g.y_max_m
+    phi = g.tilt_radius_rad(100e-6)
+    edge = np.array([
+        [y_max * (1 + 2e-16), 0, 0, 0, 0, 0],
+        [-0.2 * 8e-4, 0, 0, 0, 0, 0],  # 160 µm computed another way
+        [100e-6, phi * math.cos(0.3), phi * math.sin(0.3), 0, 0, 0],  # on the grid's tilt edge
+        [0, 0, 0, -0.4 * (1 + 1e-15), 0.15, -0.15],
+        [-y_max * (1 + 1e-7), 0, 0, 0, 0, 0],
+        [100e-6, 1.001 * phi, 0, 0, 0, 0],
+    ])  # fmt: skip
+    fb = model.evaluate(edge, SPEED)
+    assert all(s in (Status.OK, Status.FILM_FAILURE) for s in fb.status[:4]), fb.messages
+    assert np.isfinite(fb.forces[:4]).all()
+    assert fb.status[4] is Status.OUTSIDE_DOMAIN and fb.status[5] is Status.OUTSIDE_DOMAIN
+    assert "160.000016 µm" in fb.messages[4]
+    for row in edge[:4]:  # the single-state path agrees
+        assert np.isfinite(model.evaluate(row, SPEED).forces).all()
+
+
 def test_damping_off_has_no_rate_dependence(spec, model):
     undamped = make_force_model("interpolator", spec, damping=False)
     q = _fresh_states(model, 5, seed=4, rates=True)
@@ -199,6 +266,9 @@ def test_damping_off_has_no_rate_dependence(spec, model):
     np.testing.assert_array_equal(fb.jacobian[:, :, 3:], 0.0)
     np.testing.assert_array_equal(model.evaluate(still, SPEED).forces, fb.forces)
     assert not np.allclose(model.evaluate(q, SPEED).forces, fb.forces)
+    assert undamped.damping_mode == "off" and undamped.with_damping(True).damping_mode == "state"
+    with pytest.raises(ValueError, match="state, load-path, off"):
+        make_force_model("interpolator", spec, damping="linear")
 
 
 def test_grid_of_another_bearing_is_refused(spec, tmp_path):
@@ -212,20 +282,28 @@ def test_grid_of_another_bearing_is_refused(spec, tmp_path):
     assert file_sha256(spec.source) in str(err.value) and file_sha256(other) in str(err.value)
 
 
-def test_analytic_jacobian_matches_finite_differences_of_the_model(model):
-    q = _fresh_states(model, 40, seed=5, rates=True)
+@pytest.mark.parametrize("mode, tol", [("load-path", 2e-3), ("state", 1e-2)])
+def test_analytic_jacobian_matches_finite_differences_of_the_model(model, mode, tol):
+    """Per row within ``tol`` of its largest entry. "state": the rate part's position
+    columns are themselves central differences (step 1e-8 m) of a C¹ interpolant, whose
+    second derivative jumps across cells: differences of 5× larger steps across a cell
+    face (α = 0 at a 0.014 rad step, the polar axis) differ by up to 0.3 % (measured)."""
+    m = model.with_damping(mode)
+    q = _fresh_states(m, 40, seed=5, rates=True)
     q = np.vstack([q, [[-50e-6, 0, 0, 0.1, 0.01, -0.02], [1e-7, 2e-9, 0, 0, 0, 0],
                        [-1e-7, 3e-5, -4e-5, 0, 0, 0.1]]])  # fmt: skip
-    fb = model.evaluate(q, SPEED, jacobian=True)
+    fb = m.evaluate(q, SPEED, jacobian=True)
     keep = fb.ok
-    steps = 0.1 * fd_steps(model.grid.collar_radius_m)
-    J, codes, _ = fd_jacobian(model, q[keep], SPEED, steps)
+    steps = 0.1 * fd_steps(m.grid.collar_radius_m)
+    J, codes, _ = fd_jacobian(m, q[keep], SPEED, steps)
     good = codes == 0
     Ja = fb.jacobian[keep][good]
     scale = np.abs(Ja).max(axis=2, keepdims=True)
     assert good.sum() > 30
     assert np.abs(Ja - J[good]).max() < 1e-3 * scale.max()
-    assert np.all(np.abs(Ja - J[good]) <= 2e-3 * scale)
+    assert np.all(np.abs(Ja - J[good]) <= tol * scale)
+    # the rate columns alone (analytic in both modes) at the original tight tolerance
+    assert np.all(np.abs(Ja - J[good])[:, :, 3:] <= 2e-3 * scale)
 
 
 # ---------------------------------------------------------------------------- build
@@ -238,9 +316,11 @@ def test_tiny_build_is_the_reynolds_solver_at_its_nodes(spec, tmp_path, capsys):
     shutil.copy(spec.source, bearing)
     out = tmp_path / "tiny.npz"
     argv = ["build", "--model", str(bearing), "--out", str(out), "--grid", "5", "3", "4",
-            "--damping-nodes", "5", "--workers", "1", "--quiet"]  # fmt: skip
+            "--damping-nodes", "5", "--rate-grid", "3", "3", "4", "--rate-levels", "1",
+            "--workers", "1", "--quiet"]  # fmt: skip
     assert main(argv) == 0
-    assert "45 Reynolds states and 5 linearizations" in capsys.readouterr().out
+    assert ("45 Reynolds states, 81 squeeze-rate states and 5 linearizations"
+            in capsys.readouterr().out)  # fmt: skip
     assert not (tmp_path / "tiny.npz.parts").exists()
     tiny_spec = load_thrust_bearing(bearing)
     m = load(tiny_spec, out)
@@ -253,4 +333,36 @@ def test_tiny_build_is_the_reynolds_solver_at_its_nodes(spec, tmp_path, capsys):
     node = m.grid.node_states()[1, 1, 1, 1]  # y = +80 µm, half the tilt limit, α = π/2
     ref = evaluate_many(tiny_spec, node[None, :], SPEED).forces[0]
     np.testing.assert_allclose(m.evaluate(node, SPEED).forces[0], ref, rtol=1e-9, atol=1e-6)
+    # a rate-grid node at each squeeze level ẏ ∈ {−0.4, 0, 0.4} m/s with tilt rates:
+    # the tables are Reynolds there (ΔF stored float32: ~1e-7 of ΔF)
+    rnode = m.rates.grid.node_states()[1, 0, 1, 2]  # y = 0, half the tilt limit, α = π
+    q = np.zeros((3, 6))
+    q[:, :3] = rnode
+    q[:, 3] = m.rates.axis.ydot_levels(q[:, 0])[0]
+    q[:, 4:] = [0.1, -0.05]
+    np.testing.assert_allclose(q[:, 3], [-0.4, 0.0, 0.4], atol=1e-15)
+    ref = evaluate_many(tiny_spec, q, SPEED).forces
+    fb = m.evaluate(q, SPEED)
+    still = m.evaluate(np.c_[q[:, :3], np.zeros((3, 3))], SPEED).forces
+    # the tilt-rate part is linear (C_t from the exact gradient), not exact: compare the
+    # squeeze part at zero tilt rates exactly, and the rest within the linearization
+    # (measured 2.5 % of the rate part here: edge speed 0.02 m/s on a 93 µm edge film)
+    q0 = q.copy()
+    q0[:, 4:] = 0.0
+    ref0 = evaluate_many(tiny_spec, q0, SPEED).forces
+    err0 = np.abs(m.evaluate(q0, SPEED).forces - ref0)
+    assert np.all(err0 <= 1e-6 * np.abs(ref0 - still) + 1e-2), err0
+    assert np.all(np.abs(fb.forces - ref) <= 0.05 * np.abs(ref - still) + 1e-2)
+    # --static-from: the same static part, rate tables of another resolution, refused for
+    # another grid
+    out2 = tmp_path / "tiny2.npz"
+    argv2 = ["build", "--model", str(bearing), "--out", str(out2), "--grid", "5", "3", "4",
+             "--damping-nodes", "5", "--rate-grid", "3", "2", "4", "--rate-levels", "1",
+             "--static-from", str(out), "--workers", "1", "--quiet"]  # fmt: skip
+    assert main(argv2) == 0
+    m2 = load(tiny_spec, out2)
+    np.testing.assert_array_equal(m2.values, m.values)
+    assert m2.metadata["static_from"]["sha256"] == file_sha256(out)
+    bad = [a if a != "5" else "7" for a in argv2[:9]] + argv2[9:]
+    assert main(bad) == 2 and "grid" in capsys.readouterr().err
     assert main(["build", "--grid", "4", "3", "4", "--out", str(out)]) == 2  # NY must be odd

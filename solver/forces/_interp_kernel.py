@@ -232,3 +232,112 @@ def evaluate_cells(P: np.ndarray, cells: np.ndarray, t0, t1, t2, *, gradient: bo
     g1 = np.einsum("nck,nk->nc", Pc, tensor_weights(p0, d1, p2))
     g2 = np.einsum("nck,nk->nc", Pc, tensor_weights(p0, q1, d2))
     return F, np.stack([g0, g1, g2])
+
+
+# ------------------------------------------------------------------ squeeze-rate tables
+def _jit(fn):
+    """``numba.njit``, cached on disk, ``fastmath`` (the 64-term sums may be reassociated:
+    SIMD; no NaN/inf reach them inside the domain); compiled per process where no cache
+    location is writable."""
+    import numba
+
+    opts = {"error_model": "numpy", "nogil": True, "fastmath": True}
+    try:
+        return numba.njit(cache=True, **opts)(fn)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(**opts)(fn)
+
+
+@_jit
+def rate_response(q, data, params, want_jacobian, out):
+    """The tabulated squeeze response (the ``"state"`` damping of the interpolator) at
+    states ``q`` (N, 6) inside the grid, compiled (numba): per state, the tricubic Hermite
+    interpolant of the 13 channels of the two rate levels bracketing its ``u`` (gathered
+    from ``data`` (nodes, L, 8, 13), node data of :func:`node_data` per level), combined
+    along u by the cubic Hermite of ``(ΔF, ∂ΔF/∂u)`` at both levels (C¹ in ẏ) and linearly
+    for the tilt-rate damping and the film.
+
+    ``params`` = (y_max, cl/2, R, h_min, tilt fraction, κ Ω, ẏ_max, L, n_a, n_s, n_α).
+    Writes ``out`` (N, 13): ``(ΔF − C_t (θ̇, ψ̇)) / w₃`` (3), Δh_min (1) and, with
+    ``want_jacobian``, the derivative with respect to (ẏ, θ̇, ψ̇) (3 × 3, row-major)."""
+    y_max, hc, R, hmin, tf = params[0], params[1], params[2], params[3], params[4]
+    kom, vmax, L = params[5], params[6], int(params[7])
+    n_a, n_s, n_alpha = int(params[8]), int(params[9]), int(params[10])
+    H0 = np.empty(4)
+    H1 = np.empty(4)
+    H2 = np.empty(4)
+    acc = np.empty(26)  # the 13 channels of the two levels
+    W = np.empty(8)
+    du = 2.0 / (L - 1)
+    for n in range(q.shape[0]):
+        y, th, ps, yd, thd, psd = q[n, 0], q[n, 1], q[n, 2], q[n, 3], q[n, 4], q[n, 5]
+        a = abs(y)
+        phi = np.sqrt(th * th + ps * ps)
+        rho = tf * (hc - a - hmin) / R
+        ua = a * ((n_a - 1) / y_max)
+        ia = min(max(int(ua), 0), n_a - 2)
+        ta = ua - ia
+        us = phi / rho * (n_s - 1)
+        is_ = min(max(int(us), 0), n_s - 2)
+        ts = us - is_
+        ual = np.arctan2(ps, th) * (n_alpha / (2.0 * np.pi))
+        ual = ual % n_alpha
+        ial = min(int(ual), n_alpha - 1)
+        tal = ual - ial
+        blk = 1 if y >= 0.0 else 0
+        v0 = kom * (hc - a)
+        U = np.arcsinh(vmax / v0)
+        u = np.arcsinh(yd / v0) / U
+        uu = (u + 1.0) * (0.5 * (L - 1))
+        k = min(max(int(uu), 0), L - 2)
+        tu = uu - k
+        for H, t in ((H0, ta), (H1, ts), (H2, tal)):
+            t2 = t * t
+            t3 = t2 * t
+            H[0] = 1.0 - 3.0 * t2 + 2.0 * t3
+            H[1] = t - 2.0 * t2 + t3
+            H[2] = 3.0 * t2 - 2.0 * t3
+            H[3] = t3 - t2
+        acc[:] = 0.0
+        for c0 in range(2):
+            for c1 in range(2):
+                for c2 in range(2):
+                    node = ((blk * n_a + ia + c0) * n_s + is_ + c1) * n_alpha + (
+                        (ial + c2) % n_alpha)  # fmt: skip
+                    block = data[node, k : k + 2].reshape(2, 8 * 13)  # contiguous
+                    for o in range(8):
+                        b0, b1, b2 = o >> 2, (o >> 1) & 1, o & 1
+                        W[o] = H0[2 * c0 + b0] * H1[2 * c1 + b1] * H2[2 * c2 + b2]
+                    for lv in range(2):
+                        for o in range(8):
+                            w = W[o]
+                            for ch in range(13):
+                                acc[lv * 13 + ch] += w * block[lv, 13 * o + ch]
+        g = 1.0 - (y / hc) ** 2
+        w3 = g * g * g
+        t = tu
+        t2 = t * t
+        t3 = t2 * t
+        h00 = 1.0 - 3.0 * t2 + 2.0 * t3
+        h01 = (t - 2.0 * t2 + t3) * du
+        h10 = 3.0 * t2 - 2.0 * t3
+        h11 = (t3 - t2) * du
+        for i in range(3):
+            c_th = (1.0 - t) * acc[6 + 2 * i] + t * acc[13 + 6 + 2 * i]
+            c_ps = (1.0 - t) * acc[7 + 2 * i] + t * acc[13 + 7 + 2 * i]
+            dF = h00 * acc[i] + h01 * acc[3 + i] + h10 * acc[13 + i] + h11 * acc[13 + 3 + i]
+            out[n, i] = (dF - c_th * thd - c_ps * psd) / w3
+            if want_jacobian:
+                d00 = 6.0 * t2 - 6.0 * t
+                d01 = (3.0 * t2 - 4.0 * t + 1.0) * du
+                d10 = 6.0 * t - 6.0 * t2
+                d11 = (3.0 * t2 - 2.0 * t) * du
+                dR = (d00 * acc[i] + d01 * acc[3 + i] + d10 * acc[13 + i]
+                      + d11 * acc[13 + 3 + i]
+                      - (acc[13 + 6 + 2 * i] - acc[6 + 2 * i]) * thd
+                      - (acc[13 + 7 + 2 * i] - acc[7 + 2 * i]) * psd)  # fmt: skip
+                du_dyd = 1.0 / (U * np.sqrt(v0 * v0 + yd * yd))
+                out[n, 4 + 3 * i] = dR * du_dyd / du / w3
+                out[n, 5 + 3 * i] = -c_th / w3
+                out[n, 6 + 3 * i] = -c_ps / w3
+        out[n, 3] = (1.0 - t) * acc[12] + t * acc[13 + 12]

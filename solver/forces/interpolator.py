@@ -1,7 +1,10 @@
-"""``interpolator``: static collar forces interpolated in 3-D plus damping as functions of y
-(SPEC §7.2, the reference study's interpolator model; issue 10)
+"""``interpolator``: static collar forces interpolated in 3-D plus a rate part (SPEC §7.2,
+the reference study's interpolator model; issue 10)
 
-    F(y, θ, ψ, ẏ, θ̇, ψ̇) = F_static(y, θ, ψ) − C(y) q̇,     q̇ = (ẏ, θ̇, ψ̇),
+    F(y, θ, ψ, ẏ, θ̇, ψ̇) = F_static(y, θ, ψ) + ΔF(y, θ, ψ, ẏ) − C_t(y, θ, ψ, ẏ) (θ̇, ψ̇)
+
+(damping ``"state"``, the default: the squeeze response tabulated on the state), or the
+reference's ``F_static − C(y) q̇`` (``"load-path"``), or ``F_static`` (``"off"``),
 
 with forces ``(F_y, M_x, M_z)`` and states in the orders of :mod:`solver.collar`.
 
@@ -29,33 +32,59 @@ similarity law ``F_y = C_D/h_D² − C_R/h_R²`` makes ``G_y`` a quadratic in y,
 (same scheme, no weight): a state whose interpolated film is ≤ ``h_min`` is flagged
 ``film_failure`` (forces kept, as Reynolds does).
 
-**Damping**: the 3×3 C of :func:`solver.thrust.linearize` at the static equilibria of the
-aligned collar (zero tilt) — the load path — at ``n_c`` equidistant equilibrium positions
-over the grid's whole y range (their loads −F_y(y) run from −3.47 MN to +0.55 MN and
-contain −200 … +50 kN; a narrower load path would leave the ends of the barrel to an
-extrapolation). Each ``C_ij`` is a not-a-knot cubic spline of ``C_ij(y) w(y)^{3/2}``
-(``1/h³`` squeeze scaling removed). ``damping=False`` gives F = F_static (the reference's
-"undamped" study; ``--no-thrust-damping`` in the time integration).
+**Damping** (the rate part; ``damping=`` of :func:`load`, one of :data:`DAMPING_MODES`):
 
-**Domain**: the barrel at the grid's speed only (3600 rpm; another speed is
-``outside_domain``, never extrapolated), rates ``|ẏ| ≤ 0.4 m/s``, ``|θ̇|, |ψ̇| ≤ 0.15
-rad/s`` (the ranges the linear damping is meant for), and the grid (φ ≤ ρ(y)); states
-outside are ``outside_domain`` with NaN forces and a message naming the limit.
+- ``"state"`` (the default): the squeeze response **tabulated on the state**. Measured on
+  Reynolds: the rate part ``F(q, q̇) − F(q, 0)`` is far from linear in ẏ over |ẏ| ≤ 0.4
+  m/s (the squeeze speed of the thinner film, Ω h, is 2–60 mm/s: an opening film
+  cavitates and its force collapses, a closing one rises ∝ ẏ/h³), so even the exact
+  linearization at the state itself leaves a p95 error of 3.3–3.7 % of the range and
+  50–75 % at |y| > 130 µm; the tilt rates (collar-edge speeds ≤ 0.03 m/s) are nearly
+  linear. So: on a coarser barrel grid (:class:`RateTables`, default 17 × 7 × 8) and
+  ``2n + 1`` levels of ``u = asinh(ẏ/v₀)/asinh(ẏ_max/v₀)``, ``v₀ = Ω (cl/2 − |y|)``
+  (:class:`RateAxis`: the turn between the regimes sits at the same u for every y), the
+  build stores Reynolds' ``ΔF = F(q, ẏ_k) − F(q, 0)``, the exact ``∂F/∂(ẏ, θ̇, ψ̇)``
+  (:func:`solver.thrust.bearing.force_gradient`) and the change of the minimum film. The
+  model is ``F = F_static(q) + ΔF(q, ẏ) − C_t(q, ẏ) (θ̇, ψ̇)``: tricubic Hermite in (a, s,
+  α) per level (weight ``(1 − (y/(cl/2))²)³``, the 1/h³ of a squeeze film), cubic Hermite
+  in u from ``(ΔF, ∂ΔF/∂u)`` at the two levels about the state (C¹ in ẏ), linear in u for
+  ``C_t`` and the film change; the film that flags ``film_failure`` stays the static one
+  (the tabulated change did not flag better). Compiled (numba, cached):
+  :func:`solver.forces._interp_kernel.rate_response`.
+- ``"load-path"``: the reference's model ``− C(y) q̇``: the 3×3 C of
+  :func:`solver.thrust.linearize` at the static equilibria of the aligned collar (zero
+  tilt) — the load path — at ``n_c`` equidistant equilibrium positions over the grid's
+  whole y range (their loads −F_y(y) run from −3.47 MN to +0.55 MN and contain −200 …
+  +50 kN). Each ``C_ij`` is a not-a-knot cubic spline of ``C_ij(y) w(y)^{3/2}`` (``1/h³``
+  squeeze scaling removed). It ignores the tilt and the nonlinearity in the rates.
+- ``"off"`` (``damping=False``): F = F_static (the reference's "undamped" study;
+  ``--no-thrust-damping`` in the time integration).
 
-**Jacobian** (analytic, ``analytic_jacobian = True``): ∂F_static/∂(y, θ, ψ) from the
-interpolant by the chain rule through (a, s, α) and the weight, ``−C(y)`` for the rates,
-and ``−(∂C/∂y) q̇`` in the y column.
+**Domain**: the barrel at the grid's speed only (3600 rpm; a speed differing by more than
+:data:`SPEED_RTOL` = 1e-6 relative is ``outside_domain``, never extrapolated; within it,
+the rounding of a speed computed another way, e.g. float32), rates ``|ẏ| ≤ 0.4 m/s``,
+``|θ̇|, |ψ̇| ≤ 0.15 rad/s``, and the grid (φ ≤ ρ(y)); the bounds carry a relative slack of
+:data:`EDGE_RTOL` = 1e-9 (a state on a bound up to rounding is inside). States outside are
+``outside_domain`` with NaN forces and a message naming the limit with the digits that show
+the difference.
+
+**Jacobian** (``analytic_jacobian = True``): ∂F_static/∂(y, θ, ψ) from the interpolant by
+the chain rule through (a, s, α) and the weight; the rate part: ``"state"``: analytic in
+(ẏ, θ̇, ψ̇), central differences of the interpolant (1e-8 m at the collar edge) in (y, θ,
+ψ); ``"load-path"``: ``−C(y)`` for the rates and ``−(∂C/∂y) q̇`` in the y column.
 
 **Build** (reproducible; docs/interpolator.md):
-``python -m solver.forces.interpolator build [--out PATH] [--grid NY NR NA] [--workers 2]``
-evaluates Reynolds at every node and linearizes along the load path on the parallel runner
-(:mod:`solver.doe.runner`: resumable, Ctrl-C keeps the finished chunks) and writes
+``python -m solver.forces.interpolator build [--out PATH] [--grid NY NR NA] [--rate-grid
+NY NR NA] [--rate-levels N] [--static-from NPZ] [--workers 2]`` evaluates Reynolds at
+every node, the rate tables and the linearizations along the load path on the parallel
+runner (:mod:`solver.doe.runner`: resumable, Ctrl-C keeps the finished chunks) and writes
 ``assets/w501d/surrogates/interpolator.npz`` with its metadata (bearing file and sha256,
 solver settings, speed, axes, the load path, the command) and a JSON sidecar.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import dataclass, field
@@ -66,17 +95,24 @@ import numpy as np
 
 from solver.collar import FORCES, STATE, as_states
 from solver.forces import _interp_kernel as kernel
-from solver.forces.base import FILM, OK, OUTSIDE, BarrelDomain, ForceBatch
+from solver.forces.base import FILM, OK, OUTSIDE, SPEED_RTOL, BarrelDomain, ForceBatch
 
 FORMAT = "ssv-interpolator"
-VERSION = 1
+VERSION = 2
 FILE_NAME = "interpolator.npz"
 #: exponent p of the static weight w = (h_D h_R/(cl/2)²)^p (similarity: F ~ 1/h²)
 STATIC_WEIGHT_POWER = 2
 #: exponent of the damping weight (squeeze films: C ~ 1/h³)
 DAMPING_WEIGHT_POWER = 3
 N_CHANNELS = 4  # (F_y, M_x, M_z, minimum film)
-SPEED_RTOL = 1e-9  # a speed within this relative distance of the grid's is the grid's
+#: a speed within this relative distance of the grid's is the grid's (the barrel's tolerance,
+#: :data:`solver.forces.base.SPEED_RTOL`)
+#: relative slack of the barrel's and the grid's bounds (|y| ≤ y_max, φ ≤ ρ(y), the rate
+#: limits): a state on a bound computed another way (last-bit rounding) is inside; the cell
+#: search clamps it to the last cell, an extrapolation by 1e-9 of a cell
+EDGE_RTOL = 1e-9
+RATE_FD_STEP_M = 1e-8  #: collar-edge step of the rate part's position derivatives
+DAMPING_MODES = ("state", "load-path", "off")
 
 
 class InterpolatorError(ValueError):
@@ -158,6 +194,131 @@ def _weight(y, half, p):
     return gp * g, p * gp * (-2.0 * y / half**2)
 
 
+# ------------------------------------------------------------------- squeeze-rate axis
+@dataclass(frozen=True)
+class RateAxis:
+    """The squeeze-rate coordinate of the rate tables (module docstring, "Damping").
+
+    ``u = asinh(ẏ/v₀(y)) / U(y)`` ∈ [−1, 1] with ``v₀ = κ Ω (cl/2 − |y|)`` (the speed at
+    which the squeeze term of the thinner film equals its wedge term, to O(1)) and
+    ``U = asinh(ẏ_max/v₀)``; the levels are ``2 n + 1`` equidistant u (0 in the middle). In
+    u the response's turn from the wedge-dominated to the squeeze-dominated regime (a
+    cavitating film on the opening side) sits at the same place for every y."""
+
+    n_per_sign: int
+    ydot_max_m_s: float
+    speed_rad_s: float
+    half_clearance_m: float
+    kappa: float = 1.0
+
+    @property
+    def n_levels(self) -> int:
+        return 2 * self.n_per_sign + 1
+
+    def levels_u(self) -> np.ndarray:
+        return np.linspace(-1.0, 1.0, self.n_levels)
+
+    def scale(self, y_m):
+        """``v₀(y)`` m/s and ``U(y)``."""
+        v0 = self.kappa * self.speed_rad_s * (self.half_clearance_m - np.abs(y_m))
+        return v0, np.arcsinh(self.ydot_max_m_s / v0)
+
+    def ydot_levels(self, y_m) -> np.ndarray:
+        """ẏ at the levels for each y, (N, n_levels) (exactly 0 in the middle)."""
+        v0, U = self.scale(np.asarray(y_m, float))
+        yd = v0[:, None] * np.sinh(self.levels_u()[None, :] * U[:, None])
+        yd[:, self.n_per_sign] = 0.0
+        return yd
+
+    def as_dict(self) -> dict:
+        return {"coordinate": "u = asinh(ydot/v0)/asinh(ydot_max/v0), "
+                "v0 = kappa * speed * (cl/2 - |y|)", "n_per_sign": self.n_per_sign,
+                "levels_u": self.levels_u().tolist(), "kappa": self.kappa,
+                "ydot_max_m_s": self.ydot_max_m_s}  # fmt: skip
+
+
+#: channels of a rate level: ΔF (3), ∂ΔF/∂u (3), −∂F/∂(θ̇, ψ̇) (3 × 2, row-major), Δh_min
+N_RATE_CHANNELS = 13
+
+
+@dataclass(frozen=True)
+class RateTables:
+    """The squeeze-rate response on a coarse barrel grid (module docstring, "Damping").
+
+    ``delta_forces`` (2, n_a, n_s, n_alpha, L, 3): ``F(q, ẏ_k) − F(q, 0)`` at the nodes of
+    ``grid`` and the levels of ``axis``; ``gradient`` (…, L, 3, 3): ``∂F/∂(ẏ, θ̇, ψ̇)`` there
+    (exact, from the discrete Reynolds solution); ``delta_film`` (…, L): the change of the
+    minimum film. At load the channels are weighted by ``w₃ = (1 − (y/(cl/2))²)³`` (the
+    1/h³ of a squeeze film) and turned into tricubic Hermite node data per level
+    (:func:`solver.forces._interp_kernel.node_data`); the ẏ derivative becomes ``∂ΔF/∂u``."""
+
+    grid: BarrelGrid
+    axis: RateAxis
+    delta_forces: np.ndarray = field(repr=False)
+    gradient: np.ndarray = field(repr=False)
+    delta_film: np.ndarray = field(repr=False)
+    limit: bool = True
+    data: np.ndarray = field(init=False, repr=False)  # (nodes, L, 8, 13) float32 node data
+    _params: np.ndarray = field(init=False, repr=False)  # of the compiled kernel
+
+    def __post_init__(self) -> None:
+        g, ax = self.grid, self.axis
+        L = ax.n_levels
+        want = g.shape + (L,)
+        for name, arr, tail in (("delta_forces", self.delta_forces, (3,)),
+                                ("gradient", self.gradient, (3, 3)),
+                                ("delta_film", self.delta_film, ())):  # fmt: skip
+            if arr.shape != want + tail:
+                raise InterpolatorError(f"rate table {name} of shape {arr.shape}, expected "
+                                        f"{want + tail}")  # fmt: skip
+            if not np.all(np.isfinite(arr)):
+                raise InterpolatorError(f"the rate table {name} is not all finite")
+        y = g.node_states()[..., 0]  # (2, n_a, n_s, n_alpha)
+        w3, _ = _weight(y, g.half_clearance_m, DAMPING_WEIGHT_POWER)
+        v0, U = ax.scale(y)
+        dydot_du = v0[..., None] * U[..., None] * np.cosh(ax.levels_u() * U[..., None])
+        V = np.empty(want + (N_RATE_CHANNELS,))
+        V[..., 0:3] = self.delta_forces
+        V[..., 3:6] = self.gradient[..., 0] * dydot_du[..., None]
+        V[..., 6:12] = -self.gradient[..., 1:].reshape(want + (6,))
+        V[..., :12] *= w3[..., None, None]
+        V[..., 12] = self.delta_film
+        V = V.reshape(g.shape + (L * N_RATE_CHANNELS,))
+        blocks = [kernel.node_data(V[b], limit=(self.limit, self.limit), zero_axis1_start=True)
+                  for b in range(2)]  # fmt: skip
+        D = np.stack(blocks)  # (2, n_a, n_s, n_alpha, 2, 2, 2, L * 13)
+        D = D.reshape(-1, 8, L, N_RATE_CHANNELS).transpose(0, 2, 1, 3)
+        # float32 node data (rounding 6e-8 relative, far below the interpolation error):
+        # the evaluation gathers 16 blocks of 104 values per state, memory-bound
+        object.__setattr__(self, "data", np.ascontiguousarray(D, dtype=np.float32))
+        object.__setattr__(self, "_params", np.array(
+            [g.y_max_m, g.half_clearance_m, g.collar_radius_m, g.h_min_m, g.tilt_fraction,
+             ax.kappa * ax.speed_rad_s, ax.ydot_max_m_s, L, g.n_a, g.n_s, g.n_alpha],
+            float))  # fmt: skip
+
+    def __call__(self, q: np.ndarray, *, derivative: bool = False):
+        """The rate part at states q (N, 6) inside the grid: ``ΔF(q, ẏ) − C_t(q, ẏ) (θ̇,
+        ψ̇)`` (N, 3), the change of the minimum film (N,) and (``derivative``) the
+        Jacobian of the rate part with respect to the rates (N, 3, 3), else None
+        (:func:`solver.forces._interp_kernel.rate_response`, compiled)."""
+        out = np.empty((q.shape[0], 13))
+        kernel.rate_response(np.ascontiguousarray(q, float), self.data, self._params,
+                             derivative, out)  # fmt: skip
+        return out[:, :3], out[:, 3], (out[:, 4:].reshape(-1, 3, 3) if derivative else None)
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, meta: dict, speed_rad_s: float, *, limit: bool = True):
+        r = meta["rates"]
+        grid = BarrelGrid.from_dict(r["grid"])
+        axis = RateAxis(int(r["n_per_sign"]), float(r["ydot_max_m_s"]), speed_rad_s,
+                        grid.half_clearance_m, float(r["kappa"]))  # fmt: skip
+        if not np.allclose(arrays["rate_levels_u"], axis.levels_u(), rtol=0, atol=1e-12):
+            raise InterpolatorError("the rate levels of the file are not its metadata's")
+        f8 = lambda k: np.asarray(arrays[k], np.float64)  # noqa: E731
+        return cls(grid, axis, f8("rate_delta_forces"), f8("rate_gradient"),
+                   f8("rate_delta_min_film_m"), limit)  # fmt: skip
+
+
 # --------------------------------------------------------------------------- damping
 @dataclass(frozen=True)
 class DampingFit:
@@ -220,7 +381,9 @@ class InterpolatorForceModel:
     """The interpolator behind the force protocol (:class:`solver.forces.ForceModel`).
 
     ``values`` (2, n_a, n_s, n_alpha, 4): Reynolds ``(F_y, M_x, M_z, min film)`` at the
-    nodes of ``grid``; ``damping``: C(y), or None for the undamped model."""
+    nodes of ``grid``; the rate part: ``rates`` (the tabulated squeeze response, damping
+    ``"state"``), else ``damping`` (C(y) of the load path, ``"load-path"``), else none
+    (``"off"``). ``available``: the file's (C(y), rate tables), for :meth:`with_damping`."""
 
     grid: BarrelGrid
     values: np.ndarray = field(repr=False)
@@ -231,6 +394,8 @@ class InterpolatorForceModel:
     limit: bool = True
     name: str = "interpolator"
     analytic_jacobian: bool = True
+    rates: RateTables | None = field(default=None, repr=False)
+    available: tuple = field(default=(None, None), repr=False)
     cells: np.ndarray = field(init=False, repr=False)  # (n_cells, 4, 64) monomials
 
     def __post_init__(self) -> None:
@@ -253,13 +418,26 @@ class InterpolatorForceModel:
         P = np.stack(blocks).reshape(-1, N_CHANNELS, 64)
         object.__setattr__(self, "cells", np.ascontiguousarray(P))
 
-    def with_damping(self, on: bool) -> InterpolatorForceModel:
-        """The same grid with (``on``) or without the damping."""
-        if on and self.damping is None:
-            raise InterpolatorError("this interpolator has no damping fit")
-        from dataclasses import replace
+    @property
+    def damping_mode(self) -> str:
+        """``"state"``, ``"load-path"`` or ``"off"`` (module docstring, "Damping")."""
+        return "state" if self.rates is not None else (
+            "load-path" if self.damping is not None else "off")  # fmt: skip
 
-        return self if on else replace(self, damping=None)
+    def with_damping(self, on: bool | str) -> InterpolatorForceModel:
+        """The same grid with another damping: a mode of :data:`DAMPING_MODES`, True (the
+        file's default, :func:`damping_mode_of`) or False (``"off"``)."""
+        fit, tables = self.available
+        mode = damping_mode_of(on, tables is not None)
+        if mode == "load-path" and fit is None:
+            raise InterpolatorError("this interpolator has no load-path damping fit")
+        if mode == "state" and tables is None:
+            raise InterpolatorError("this interpolator file has no rate tables (damping "
+                                    "'state'); rebuild it (docs/interpolator.md)")  # fmt: skip
+        other = copy.copy(self)  # shares the cell coefficients (no refit)
+        object.__setattr__(other, "damping", fit if mode == "load-path" else None)
+        object.__setattr__(other, "rates", tables if mode == "state" else None)
+        return other
 
     # ---------------------------------------------------------------- the protocol
     def evaluate(self, states, speed_rad_s: float, *, jacobian: bool = False) -> ForceBatch:
@@ -281,10 +459,12 @@ class InterpolatorForceModel:
         rho = g.tilt_radius_rad(a)
         rates = np.abs(q[:, 3:])
         d = self.domain
-        speed_ok = abs(speed_rad_s - self.speed_rad_s) <= SPEED_RTOL * self.speed_rad_s
+        speed_ok = self.speed_ok(speed_rad_s)
+        slack = 1.0 + EDGE_RTOL
+        vmax, tmax = d.ydot_max_m_s * slack, d.tilt_rate_max_rad_s * slack
         inside = (
-            (a <= g.y_max_m) & (phi <= rho) & (rates[:, 0] <= d.ydot_max_m_s)
-            & (rates[:, 1] <= d.tilt_rate_max_rad_s) & (rates[:, 2] <= d.tilt_rate_max_rad_s)
+            (a <= g.y_max_m * slack) & (phi <= rho * slack) & (rates[:, 0] <= vmax)
+            & (rates[:, 1] <= tmax) & (rates[:, 2] <= tmax)
         ) if speed_ok else np.zeros(n, bool)  # fmt: skip
         F = np.full((n, 3), np.nan)
         J = np.full((n, 3, 6), np.nan) if jacobian else None
@@ -293,6 +473,8 @@ class InterpolatorForceModel:
         rows = slice(None) if full else np.flatnonzero(inside)
         if full or rows.size:
             f, jac, film = self._interpolate(q[rows], a[rows], phi[rows], rho[rows], jacobian)
+            if self.rates is not None:
+                f, jac, film = self._add_rates(q[rows], f, jac, film)
             F[rows] = f
             hmin[rows] = film
             if jacobian:
@@ -317,12 +499,12 @@ class InterpolatorForceModel:
         room = g.half_clearance_m - a - g.h_min_m
         rho = g.tilt_fraction * room / g.collar_radius_m
         if not (
-            abs(speed_rad_s - self.speed_rad_s) <= SPEED_RTOL * self.speed_rad_s
-            and a <= g.y_max_m
-            and phi <= rho
-            and abs(v0) <= d.ydot_max_m_s
-            and abs(v1) <= d.tilt_rate_max_rad_s
-            and abs(v2) <= d.tilt_rate_max_rad_s
+            self.speed_ok(speed_rad_s)
+            and a <= g.y_max_m * (1.0 + EDGE_RTOL)
+            and phi <= rho * (1.0 + EDGE_RTOL)
+            and abs(v0) <= d.ydot_max_m_s * (1.0 + EDGE_RTOL)
+            and abs(v1) <= d.tilt_rate_max_rad_s * (1.0 + EDGE_RTOL)
+            and abs(v2) <= d.tilt_rate_max_rad_s * (1.0 + EDGE_RTOL)
         ):
             return None  # fmt: skip
         ua = a * ((g.n_a - 1) / g.y_max_m)
@@ -388,10 +570,39 @@ class InterpolatorForceModel:
                 J[0, :, 0] -= dC @ qd
                 J[0, :, 3:] = -C
         film = G[3]
+        if self.rates is not None:
+            F, J, f = self._add_rates(q, F, J, np.array([film]))
+            film = float(f[0])
         if film <= d.h_min_m:
             return None  # the general path flags it
         return ForceBatch(F, np.zeros(1, np.int8), ("",), {"evaluations": 1}, J,
                           np.array([film]))  # fmt: skip
+
+    def _add_rates(self, q, f, jac, film):
+        """The tabulated squeeze response added to the static part (damping ``"state"``);
+        its Jacobian: analytic in the rates, central differences of the interpolant (steps
+        of :data:`RATE_FD_STEP_M` at the collar edge) in (y, θ, ψ)."""
+        r = self.rates
+        # the film that flags film_failure stays the static one: the tabulated change of the
+        # minimum film (a minimum over the pads, not smooth) flagged more Reynolds-ok states
+        # and missed as many failures (measured, docs/interpolator.md "Domain")
+        if jac is None:
+            dF, _, _ = r(q)
+            return f + dF, None, film
+        R = self.grid.collar_radius_m
+        steps = np.array([RATE_FD_STEP_M, RATE_FD_STEP_M / R, RATE_FD_STEP_M / R])
+        n = q.shape[0]
+        pert = np.repeat(q[None], 7, axis=0)
+        for j in range(3):
+            pert[1 + 2 * j, :, j] += steps[j]
+            pert[2 + 2 * j, :, j] -= steps[j]
+        dF, _, Jr = r(pert.reshape(-1, 6), derivative=True)
+        dF = dF.reshape(7, n, 3)
+        jac = jac.copy()
+        for j in range(3):
+            jac[:, :, j] += (dF[1 + 2 * j] - dF[2 + 2 * j]) / (2.0 * steps[j])
+        jac[:, :, 3:] = Jr[:n]
+        return f + dF[0], jac, film
 
     def _interpolate(self, q, a, phi, rho, jacobian):
         g = self.grid
@@ -447,13 +658,30 @@ class InterpolatorForceModel:
             J[:, :, 3:] = -C
         return F, J, G[:, 3]
 
+    def speed_ok(self, speed_rad_s: float) -> bool:
+        """Whether ``speed_rad_s`` is the grid's speed (within :data:`SPEED_RTOL`)."""
+        return abs(speed_rad_s - self.speed_rad_s) <= SPEED_RTOL * self.speed_rad_s
+
     def _messages(self, q, codes, inside, hmin, speed_rad_s, phi, rho) -> tuple[str, ...]:
         msgs = [""] * q.shape[0]
         out = np.flatnonzero(~inside)
-        if out.size:
-            dcodes, dmsgs = self.domain.check(q[out], speed_rad_s)
+        if out.size and not self.speed_ok(speed_rad_s):
+            rpm = 30.0 / math.pi
+            text = (f"outside the domain: speed {speed_rad_s:.6f} rad/s "
+                    f"({speed_rad_s * rpm:.4f} rpm) is not the grid's {self.speed_rad_s:.6f} "
+                    f"rad/s ({self.speed_rad_s * rpm:.4f} rpm; relative difference "
+                    f"{speed_rad_s / self.speed_rad_s - 1.0:+.2e}, tolerance {SPEED_RTOL:g}); "
+                    "the grid is built at one speed (--speed-rpm of its build)")  # fmt: skip
+            return (text,) * q.shape[0]
+        if out.size:  # at the grid's speed: the geometric or rate limit that is violated
+            dcodes, dmsgs = self.domain.check(q[out], self.speed_rad_s)
+            ylim = self.grid.y_max_m * (1.0 + EDGE_RTOL)
             for k, i in enumerate(out):
-                if dcodes[k] != OK:
+                if abs(q[i, 0]) > ylim:  # digits enough for a state just beyond the bound
+                    msgs[i] = (f"outside the domain: |y| = {abs(q[i, 0]) * 1e6:.6f} µm > "
+                               f"{self.grid.y_max_m * 1e6:.6f} µm (relative slack "
+                               f"{EDGE_RTOL:g})")  # fmt: skip
+                elif dcodes[k] != OK:
                     msgs[i] = dmsgs[k]
                 else:  # inside the barrel, beyond the grid's tilt fraction
                     msgs[i] = (
@@ -550,23 +778,45 @@ def check_bearing(spec, meta: dict, where: str | Path) -> None:
         )
 
 
+def damping_mode_of(damping: bool | str, has_rate_tables: bool = True) -> str:
+    """The damping mode of a ``damping`` option: one of :data:`DAMPING_MODES`, True (the
+    default: ``"state"`` where the file has rate tables, else ``"load-path"``) or False
+    (``"off"``)."""
+    if damping is True:
+        return "state" if has_rate_tables else "load-path"
+    if damping is False:
+        return "off"
+    if damping not in DAMPING_MODES:
+        raise ValueError(f"interpolator damping {damping!r}: expected one of "
+                         f"{', '.join(DAMPING_MODES)} (or True/False)")  # fmt: skip
+    return str(damping)
+
+
 def from_arrays(spec, arrays: dict[str, np.ndarray], meta: dict, *,
-                damping: bool = True) -> InterpolatorForceModel:  # fmt: skip
+                damping: bool | str = True) -> InterpolatorForceModel:  # fmt: skip
     """The model of a file's arrays and metadata for ``spec`` (no bearing check)."""
     grid = BarrelGrid.from_dict(meta["grid"])
     speed = float(meta["speed_rad_s"])
-    fit = None
-    if damping:
-        fit = DampingFit(arrays["damping_y_m"], arrays["damping_C"], grid.half_clearance_m)
+    limit = bool(meta["scheme"]["limiter"])
+    fit = DampingFit(arrays["damping_y_m"], arrays["damping_C"], grid.half_clearance_m)
+    has_rates = meta.get("rates") is not None
+    mode = damping_mode_of(damping, has_rates)
+    if mode == "state" and not has_rates:
+        raise InterpolatorError("this interpolator file has no rate tables (damping 'state'); "
+                                "rebuild it (docs/interpolator.md)")  # fmt: skip
+    tables = RateTables.from_arrays(arrays, meta, speed, limit=limit) if has_rates else None
     r = meta["rate_limits"]
     dom = BarrelDomain.of(spec, y_max_m=grid.y_max_m, ydot_max_m_s=float(r["ydot_m_s"]),
                           tilt_rate_max_rad_s=float(r["tilt_rate_rad_s"]),
                           speed_min_rad_s=speed, speed_max_rad_s=speed)  # fmt: skip
-    return InterpolatorForceModel(grid, arrays["static_values"], speed, fit, dom, meta,
-                                  limit=bool(meta["scheme"]["limiter"]))  # fmt: skip
+    return InterpolatorForceModel(
+        grid, arrays["static_values"], speed, fit if mode == "load-path" else None, dom, meta,
+        limit=limit, rates=tables if mode == "state" else None, available=(fit, tables),
+    )  # fmt: skip
 
 
-def load(spec, path: str | Path | None = None, damping: bool = True) -> InterpolatorForceModel:
+def load(spec, path: str | Path | None = None,
+         damping: bool | str = True) -> InterpolatorForceModel:  # fmt: skip
     """The interpolator for the bearing ``spec`` (default: ``surrogates/interpolator.npz``
     beside the bearing file); ``damping=False``: the undamped model F = F_static.
 
@@ -593,9 +843,13 @@ if __name__ == "__main__":  # pragma: no cover
 
 
 __all__ = [
+    "DAMPING_MODES",
     "BarrelGrid",
     "DampingFit",
     "InterpolatorError",
     "InterpolatorForceModel",
+    "RateAxis",
+    "RateTables",
+    "damping_mode_of",
     "load",
 ]
