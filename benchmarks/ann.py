@@ -1,18 +1,24 @@
 """Cost and accuracy of the ``ann`` collar-force model (SPEC §7.3, issue 10).
 
-    python benchmarks/ann.py [--path NET.npz] [--repeats 7] [--accuracy TEST.npz]
+    python benchmarks/ann.py [--path NET.npz] [--repeats 7] [--accuracy TEST.npz] [--statics]
 
 Cost: medians over ``--repeats`` timings of ``AnnForceModel.evaluate`` (the whole protocol
-call: domain checks, ForceBatch) for one state and for batches of 10 000 states, with and
-without the analytic Jacobian, and of the bare numpy forward pass of one state. Targets
-(issue 10): <= 50 µs per single state, <= 2 µs per state in batches of 10 000.
+call: domain checks, learnt film, ForceBatch) for one state and for batches of 10 000
+states, with and without the analytic Jacobian, and of the bare fused numpy forward pass of
+one state; wall time and CPU time (``time.process_time``; the machines are shared).
+Targets (issue 10): <= 50 µs per single state, <= 2 µs per state in batches of 10 000.
 
 Accuracy (``--accuracy``, an ``ssv dataset`` file of Reynolds states, e.g. the uniform
 ``random:N`` test set of docs/ann.md): per output, the error relative to that output's
 range over the set's ok rows (the issue's metric; targets median <= 0.5 %, p95 <= 2 %),
 and relative to the 5–95 percentile range (a scale set by typical states rather than by the
 few wall-squeeze extremes), over the whole barrel and for |y| > 130 µm; and the absolute
-errors at moderate states (|y| <= 100 µm, slow rates), the net's error floor.
+errors at moderate states (|y| <= 100 µm, slow rates), the net's error floor; and the
+film-failure flags against the dataset's statuses (Reynolds ``film_failure`` rows flagged,
+missed, and ``ok`` rows flagged).
+
+Statics (``--statics``): the S-curve y(F_s) and the axial frequency from −200 to +50 kN at
+tilts 0 and 1e-4 rad (``solver.forces.report.static_curve``) against Reynolds.
 """
 
 from __future__ import annotations
@@ -37,14 +43,16 @@ BATCH = 10_000
 Y_ENDS_M = 130e-6  # the reference's weak zone: |y| beyond this
 
 
-def _median_time(fn, number: int, repeats: int) -> float:
-    times = []
+def _median_time(fn, number: int, repeats: int) -> tuple[float, float]:
+    """Median wall and CPU seconds per call."""
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(number):
             fn()
-        times.append((time.perf_counter() - t0) / number)
-    return statistics.median(times)
+        wall.append((time.perf_counter() - t0) / number)
+        cpu.append((time.process_time() - c0) / number)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def states_in_domain(model, n: int, seed: int = 0) -> np.ndarray:
@@ -61,10 +69,10 @@ def states_in_domain(model, n: int, seed: int = 0) -> np.ndarray:
 def cost_rows(model, speed: float, repeats: int) -> list[list]:
     one = states_in_domain(model, 1)
     batch = states_in_domain(model, BATCH, seed=1)
-    x1 = model._inputs(one, speed)[0]
+    f1 = model.coords.features(model._inputs(one, speed))[0]
     rows = []
     for label, fn, number, per in (
-        ("numpy forward, 1 state", lambda: model.physical.forward(x1), 2000, 1),
+        ("fused numpy forward, 1 state", lambda: model.fused.forward(f1), 2000, 1),
         ("evaluate, 1 state", lambda: model.evaluate(one, speed), 2000, 1),
         (
             "evaluate + Jacobian, 1 state",
@@ -80,8 +88,8 @@ def cost_rows(model, speed: float, repeats: int) -> list[list]:
             BATCH,
         ),
     ):
-        t = _median_time(fn, number, repeats)
-        rows.append([label, t * 1e6 / per, t * 1e3])
+        t, c = _median_time(fn, number, repeats)
+        rows.append([label, t * 1e6 / per, c * 1e6 / per, t * 1e3])
     return rows
 
 
@@ -135,7 +143,45 @@ def accuracy(model, test_path: Path, spec) -> tuple[list[list], dict]:
         absolute.append([name, int(central.sum()), np.median(np.abs(F[central, j])),
                          np.median(e), np.percentile(e, 95), e.max()])  # fmt: skip
     summary["absolute_central"] = absolute
+    # film failures: the learnt film against the solver's statuses
+    from solver.forces.base import FILM, OK
+
+    full = read_dataset(test_path, spec)
+    fails, oks, flagged_fail, flagged_ok = 0, 0, 0, 0
+    for w in np.unique(full.speed_rad_s):
+        rows = full.speed_rad_s == w
+        fb = model.evaluate(full.states[rows], float(w))
+        ref = full.codes[rows]
+        fails += int((ref == FILM).sum())
+        oks += int((ref == OK).sum())
+        flagged_fail += int(((ref == FILM) & (fb.codes == FILM)).sum())
+        flagged_ok += int(((ref == OK) & (fb.codes == FILM)).sum())
+    summary["film"] = {"reynolds_failures": fails, "flagged": flagged_fail,
+                       "missed": fails - flagged_fail, "ok_rows": oks,
+                       "ok_rows_flagged": flagged_ok}  # fmt: skip
     return table, summary
+
+
+def statics(model, spec, model_dir: Path) -> list[list]:
+    """S-curve and axial frequency rows (load, tilt, y Reynolds, Δy µm, f Reynolds, Δf %)."""
+    from solver.coupled import load_machine
+    from solver.fe.assembly import assemble_structure
+    from solver.forces import ReynoldsForceModel
+    from solver.forces.report import static_curve
+
+    machine = load_machine(model_dir)
+    speed = machine.rotor.speed_rad_s
+    mass = assemble_structure(machine.rotor).total_mass_kg
+    loads = np.linspace(-200e3, 50e3, 11)
+    out = []
+    for tilt in (0.0, 1e-4):
+        ref = static_curve(ReynoldsForceModel(spec), spec, speed, loads, mass, tilt)
+        got = static_curve(model, spec, speed, loads, mass, tilt)
+        for k, load_n in enumerate(loads):
+            df = 100 * (got.axial_frequency_hz[k] / ref.axial_frequency_hz[k] - 1)
+            dy = (got.y_m[k] - ref.y_m[k]) * 1e6
+            out.append([load_n / 1e3, tilt, ref.y_m[k] * 1e6, dy, ref.axial_frequency_hz[k], df])
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -151,20 +197,26 @@ def main(argv: list[str] | None = None) -> int:
         help="an ssv dataset of Reynolds states to compare against",
     )
     p.add_argument("--no-cost", action="store_true", help="skip the timings")
+    p.add_argument(
+        "--statics", action="store_true", help="S-curve and axial frequency against Reynolds"
+    )
     args = p.parse_args(argv)
     spec = load_thrust_bearing(args.model / "thrust_bearing.toml")
     model = load(spec, path=args.path)
     speed = model.domain.speed_min_rad_s
-    arch = ",".join(map(str, model.network.hidden))
+    arch = "; ".join(
+        f"{name} {','.join(map(str, st.network.hidden))}"
+        for name, st in zip(("line", "static", "rate"), model.stages, strict=True)
+    )
+    n_par = sum(st.network.n_parameters for st in model.stages)
     print(
-        f"ann {arch} ({model.network.n_parameters} parameters), "
-        f"{model.output_transform} outputs; load {os.getloadavg()[0]:.2f} "
-        f"on {os.cpu_count()} cores"
+        f"ann {arch} ({n_par} parameters), {model.output_transform} outputs; "
+        f"load {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
     )
     if not args.no_cost:
         print(
             format_table(
-                ["call", "µs per state", "ms per call"],
+                ["call", "µs per state (wall)", "µs per state (CPU)", "ms per call"],
                 cost_rows(model, speed, args.repeats),
                 floatfmt=".3g",
             )
@@ -174,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"\naccuracy against {args.accuracy}: {summary['rows']} ok rows "
             f"({summary['rows_ends']} with |y| > 130 µm), {summary['flagged_outside']} "
-            "flagged outside the ann's domain"
+            "flagged by the ann (outside its domain or a learnt film failure)"
         )
         print(
             format_table(
@@ -187,6 +239,18 @@ def main(argv: list[str] | None = None) -> int:
               "rates <= 0.075 rad/s)")  # fmt: skip
         print(format_table(["output", "rows", "median |F|", "median error", "p95 error",
                             "max error"], summary["absolute_central"], floatfmt=".3g"))  # fmt: skip
+        fm = summary["film"]
+        print(f"\nfilm failures: {fm['flagged']} of {fm['reynolds_failures']} Reynolds "
+              f"film_failure rows flagged ({fm['missed']} missed); {fm['ok_rows_flagged']} of "
+              f"{fm['ok_rows']} ok rows flagged")  # fmt: skip
+    if args.statics:
+        rows = statics(model, spec, args.model)
+        print("\nS-curve and axial frequency against Reynolds")
+        print(format_table(["load kN", "tilt rad", "y µm (Reynolds)", "Δy µm", "f Hz (Reynolds)",
+                            "Δf %"], rows, floatfmt=".3g"))  # fmt: skip
+        dy = max(abs(r[3]) for r in rows)
+        df = max(abs(r[5]) for r in rows)
+        print(f"max |Δy| {dy:.2f} µm (target 2), max |Δf| {df:.2f} % (target 2)")
     return 0
 
 

@@ -1,6 +1,8 @@
-"""The ``ann`` force model (SPEC §7.3, issue 10): numpy inference against torch, the
-analytic Jacobian against finite differences, training reproducibility, scalings, the
-domain, the bearing check, the shipped net against fresh Reynolds states, ``ssv train``
+"""The ``ann`` force model (SPEC §7.3, issue 10): numpy inference against torch, the film
+coordinates, the decomposition (static and rate parts vanish where they must), the fused
+single-state net against the per-net path, the analytic Jacobian against finite
+differences, training reproducibility, the domain, the learnt film (film failures
+flagged), the bearing check, the shipped net against fresh Reynolds states, ``ssv train``
 and the import boundary (torch only when training)."""
 
 from __future__ import annotations
@@ -18,9 +20,12 @@ from solver.doe.dataset import Dataset, file_sha256, solver_settings, write_data
 from solver.forces import BarrelDomain, fd_jacobian, fd_steps, make_force_model
 from solver.forces.ann import (
     SIDECAR_KEYS,
+    STAGES,
     AnnError,
     AnnForceModel,
+    FilmCoordinates,
     Network,
+    Stage,
     from_unit,
     inverse_outputs,
     load,
@@ -30,13 +35,15 @@ from solver.forces.ann import (
     transform_outputs,
     write_ann,
 )
-from solver.forces.base import OK, OUTSIDE
+from solver.forces.base import FILM, OK, OUTSIDE
 from solver.paths import REPO_ROOT, default_model_path
 from solver.thrust import evaluate_many, load_thrust_bearing
 
 SPEED = 3600 * 2 * math.pi / 60
 SPEC = load_thrust_bearing(default_model_path() / "thrust_bearing.toml")
 BOX = np.array([160e-6, 2e-4, 2e-4, 0.4, 0.15, 0.15])  # SPEC §3 feasible box
+H, R = 0.5 * SPEC.clearance_m, SPEC.collar_outer_radius_m
+COORDS = FilmCoordinates(H, R)
 
 
 def random_network(sizes, seed=0) -> Network:
@@ -48,23 +55,41 @@ def random_network(sizes, seed=0) -> Network:
     return Network(tuple(ws), tuple(rng.normal(0, 0.3, s) for s in sizes[1:]))
 
 
-def random_model(transform="asinh", hidden=(12, 9), speed_input=False) -> AnnForceModel:
+def _feature_box(d):
+    """Ranges of the features over the box (ζ, τ of |y| <= 160 µm, tilts 2e-4)."""
+    z = math.log((H + 160e-6) / (H - 160e-6))
+    t = 2e-4 * R * H / (H * H - 160e-6**2)
+    hi = np.array([z, t, t, 0.4, 0.15, 0.15, 1.1 * SPEED][:d])
+    lo = -hi
+    if d == 7:
+        lo[6] = 0.8 * SPEED
+    return lo, hi
+
+
+def random_model(transform="asinh", hidden=(7, 5), speed_input=False, seeds=(0, 1, 2),
+                 film_bias=3.0, rate_hidden=None) -> AnnForceModel:  # fmt: skip
     d = 7 if speed_input else 6
+    f_lo, f_hi = _feature_box(d)
+    stages = []
+    for k, seed in enumerate(seeds):
+        cols = list(STAGES[k][1]) + ([6] if speed_input else [])
+        gate = STAGES[k][2] or ()
+        h = rate_hidden if (k == 2 and rate_hidden) else hidden
+        net = random_network((len(cols), *h, 4 * max(1, len(gate))), seed)
+        if k == 0:  # g ranges of the base net; the film output centred on film_bias
+            g_lo = np.array([-4.0, -9, -8, film_bias - 1])
+            g_hi = np.array([6.0, 9, 8, film_bias + 1])
+        else:
+            g_hi = np.array([0.5, 1.0, 1.0, 0.2])
+            g_lo = -g_hi
+        stages.append(Stage(net, f_lo[cols], f_hi[cols], g_lo, g_hi, f_hi[list(gate)]))
     x_lo, x_hi = -BOX, BOX.copy()
     if speed_input:
         x_lo, x_hi = np.append(x_lo, 0.8 * SPEED), np.append(x_hi, 1.1 * SPEED)
     lo, hi = (x_lo[6], x_hi[6]) if speed_input else (SPEED, SPEED)
     dom = BarrelDomain.of(SPEC, speed_min_rad_s=lo, speed_max_rad_s=hi)
-    return AnnForceModel(
-        random_network((d, *hidden, 3)),
-        x_lo,
-        x_hi,
-        [-4.0, -9, -8],
-        [6.0, 9, 8],
-        dom,
-        transform,
-        [3e4, 700, 700],
-    )
+    return AnnForceModel(tuple(stages), COORDS, x_lo, x_hi, dom, SPEC.failure_film_m,
+                         transform, [3e4, 700, 700])  # fmt: skip
 
 
 def inside_states(n, seed=1, frac=0.6):
@@ -118,13 +143,81 @@ def test_scaling_and_output_transforms_round_trip():
     assert inverse_outputs(F, "linear", None)[0] is F
 
 
-def test_folded_physical_network_equals_explicit_scaling():
+def test_film_coordinates_take_out_the_similarity_law_and_have_exact_derivatives():
+    # the aligned similarity law of both sides, F_y = c_d/(H + y)² − c_r/(H − y)², times
+    # w(y) is the quadratic (c_d (H − y)² − c_r (H + y)²)/H⁴: a degree-2 fit is exact
+    y = np.linspace(-0.99 * H, 0.99 * H, 41)
+    cd, cr = 7.3e-4, 5.1e-4
+    Fy = cd / (H + y) ** 2 - cr / (H - y) ** 2
+    G = Fy * COORDS.weight(y)
+    coef = np.polyfit(y / H, G, 2)
+    np.testing.assert_allclose(np.polyval(coef, y / H), G, rtol=1e-10, atol=1e-12 * np.abs(G).max())
+    assert abs(np.ptp(Fy) / np.ptp(G)) > 1e3  # the stiffening that was taken out
+    # ζ, τ and their Jacobian against central differences; w′/w likewise
+    x = inside_states(6, seed=3, frac=0.95)
+    f = COORDS.features(x)
+    np.testing.assert_allclose(np.tanh(f[:, 0] / 2), x[:, 0] / H, rtol=1e-12)  # ζ = 2 atanh(y/H)
+    np.testing.assert_array_equal(f[:, 3:], x[:, 3:])
+    J = COORDS.features_jacobian(x)
+    steps = np.array([1e-9, 1e-9, 1e-9])
+    for j in range(3):
+        p, m = x.copy(), x.copy()
+        p[:, j] += steps[j]
+        m[:, j] -= steps[j]
+        fd = (COORDS.features(p)[:, :3] - COORDS.features(m)[:, :3]) / (2 * steps[j])
+        np.testing.assert_allclose(J[:, :, j], fd, rtol=1e-6, atol=1e-6 * np.abs(fd).max())
+    yy = x[:, 0]
+    fd = (np.log(COORDS.weight(yy + 1e-9)) - np.log(COORDS.weight(yy - 1e-9))) / 2e-9
+    np.testing.assert_allclose(COORDS.weight_log_derivative(yy), fd, rtol=1e-6)
+
+
+def test_rate_and_tilt_parts_vanish_at_their_reference_points():
+    # the decomposition: at rest the (rate-gated) rate net contributes nothing (forces and
+    # their derivatives in the positions), at rest without tilt neither does the
+    # (tilt-gated) static net; swapping those nets for others leaves these answers unchanged
+    a = random_model()
+    b = random_model(seeds=(0, 1, 7))  # another rate net
+    c = random_model(seeds=(0, 8, 7))  # another static net too
+    rest = inside_states(10, seed=5, frac=0.9)
+    rest[:, 3:] = 0.0
+    fa, fb_ = a.evaluate(rest, SPEED, jacobian=True), b.evaluate(rest, SPEED, jacobian=True)
+    np.testing.assert_allclose(fb_.forces, fa.forces, rtol=1e-12)
+    np.testing.assert_allclose(fb_.min_film_m, fa.min_film_m, rtol=1e-12)
+    np.testing.assert_allclose(fb_.jacobian[:, :, :3], fa.jacobian[:, :, :3], rtol=1e-9,
+                               atol=1e-9 * np.abs(fa.jacobian[:, :, :3]).max())  # fmt: skip
+    aligned = rest.copy()
+    aligned[:, 1:3] = 0.0
+    np.testing.assert_allclose(c.evaluate(aligned, SPEED).forces, a.evaluate(aligned, SPEED).forces,
+                               rtol=1e-12)  # fmt: skip
+    # ... and they do change the answer in motion (the test above is not vacuous)
+    moving = inside_states(10, seed=5, frac=0.9)
+    assert np.abs(b.evaluate(moving, SPEED).forces - a.evaluate(moving, SPEED).forces).min() > 0
+
+
+def test_fused_single_state_net_equals_the_per_net_path():
     m = random_model()
-    q = inside_states(20)
-    g = from_unit(m.network.forward(to_unit(q, m.x_lo, m.x_hi)), m.f_lo, m.f_hi)
-    F = inverse_outputs(g, "asinh", m.output_scale)[0]
-    np.testing.assert_allclose(m.evaluate(q, SPEED).forces, F, rtol=1e-11)
-    np.testing.assert_allclose(m.evaluate(q[3], SPEED).forces[0], F[3], rtol=1e-11)
+    assert m.fused is not None
+    assert m.fused.n_inputs == 6 and m.fused.n_outputs == 4 * (1 + 2 + 3)  # line, 2 + 3 gates
+    q = inside_states(12, seed=6, frac=0.95)
+    batch = m.evaluate(q, SPEED, jacobian=True)  # per net (12 rows)
+    for i in range(len(q)):
+        one = m.evaluate(q[i], SPEED, jacobian=True)  # the fused net
+        np.testing.assert_allclose(one.forces[0], batch.forces[i], rtol=1e-12)
+        np.testing.assert_allclose(one.min_film_m[0], batch.min_film_m[i], rtol=1e-12)
+        np.testing.assert_allclose(one.jacobian[0], batch.jacobian[i], rtol=1e-10,
+                                   atol=1e-12 * np.abs(batch.jacobian[i]).max())  # fmt: skip
+        np.testing.assert_allclose(m.evaluate(q[i], SPEED).forces[0], batch.forces[i], rtol=1e-12)
+    # nets of different depths are not fused and give the same numbers per net
+    u = random_model(rate_hidden=(6, 5, 4))
+    assert u.fused is None
+    np.testing.assert_allclose(u.evaluate(q[0], SPEED).forces[0], u.evaluate(q, SPEED).forces[0],
+                               rtol=1e-12)  # fmt: skip
+    # large batches run the nets in float32: within 1e-5 of the float64 singles
+    big = inside_states(1100, seed=7, frac=0.95)
+    fb = m.evaluate(big, SPEED)
+    ref = np.array([m.evaluate(big[i], SPEED).forces[0] for i in range(0, 1100, 10)])
+    dev = np.abs(fb.forces[::10] - ref) / (np.abs(ref) + 1e-3 * np.abs(ref).max(axis=0))
+    assert 0 < dev.max() < 1e-5, dev.max()  # float32, not the float64 numbers
 
 
 @pytest.mark.parametrize("transform,speed_input", [("asinh", False), ("linear", True)])
@@ -135,7 +228,7 @@ def test_analytic_jacobian_equals_finite_differences(transform, speed_input):
     w = 1.05 * SPEED if speed_input else SPEED
     fb = m.evaluate(q, w, jacobian=True)
     assert fb.ok.all() and fb.jacobian.shape == (8, 3, 6)
-    # the protocol's steps, refined 10x: central differences err by O(step²) (1e-6 here)
+    # the protocol's steps, refined 10x: central differences err by O(step²)
     steps = fd_steps(SPEC.collar_outer_radius_m) / 10
     J, codes, _ = fd_jacobian(m, q, w, steps)
     assert (codes == OK).all()
@@ -144,6 +237,8 @@ def test_analytic_jacobian_equals_finite_differences(transform, speed_input):
     J2 = fd_jacobian(m, q, w, 2 * steps)[0]  # the difference shrinks as step² (analytic)
     e1, e2 = np.abs(fb.jacobian - J).max(), np.abs(fb.jacobian - J2).max()
     assert 2.5 < e2 / e1 < 6
+    one = m.evaluate(q[2], w, jacobian=True)  # the fused single-state path
+    np.testing.assert_allclose(one.jacobian[0] / scale, J[2] / scale, rtol=0, atol=5e-6)
 
 
 # ------------------------------------------------------------------------------ training
@@ -158,26 +253,42 @@ def _quadratic_map(x):
     return x @ A.T + 0.3 * x[:, [0]] * x[:, [1, 2, 3]] + 0.1
 
 
-def test_tiny_training_fits_a_smooth_map_and_is_reproducible():
+def test_tiny_fits_are_reproducible_and_a_differenced_fit_vanishes_at_rest():
     pytest.importorskip("torch")
-    from solver.forces.ann_train import TrainConfig, train_network
+    from solver.forces.ann import ranges_of
+    from solver.forces.ann_train import TrainConfig, fit_mlp
 
     x = np.random.default_rng(5).uniform(-1, 1, (400, 6))
-    f = _quadratic_map(x)
-    cfg = TrainConfig(
-        hidden=(10,), seed=7, max_epochs=300, patience=50, threads=1, output_transform="linear"
-    )
-    a = train_network(x, f, cfg)
+    f = to_unit(_quadratic_map(x), *ranges_of(_quadratic_map(x)))  # scaled as in training
+    cfg = TrainConfig(seed=7, max_epochs=300, patience=50, threads=1, output_transform="linear")
+    a = fit_mlp(x, f, (10,), cfg)
     assert a.mse["val"] < 3e-5 and a.mse["test"] < 3e-5, a.mse
     assert a.epochs <= 300 and a.best_epoch >= 100
     assert {k: v.size for k, v in a.rows.items()} == {"train": 320, "val": 60, "test": 20}
-    b = train_network(x, f, cfg)
+    b = fit_mlp(x, f, (10,), cfg)
     for wa, wb in zip(
         a.network.weights + a.network.biases, b.network.weights + b.network.biases, strict=True
     ):
         np.testing.assert_array_equal(wa, wb)
-    c = train_network(x, f, TrainConfig(**{**cfg.__dict__, "seed": 8, "max_epochs": 3}))
+    c = fit_mlp(x, f, (10,), TrainConfig(**{**cfg.__dict__, "seed": 8, "max_epochs": 3}))
     assert not np.array_equal(a.network.weights[0], c.network.weights[0])
+    # the rate part of the map (what changes with the last three inputs) learnt as a
+    # gated net Σ_j x_j out_j(x): it fits, and it is exactly zero at rest
+    x0 = x.copy()
+    x0[:, 3:] = 0.0
+    target = f - to_unit(_quadratic_map(x0), *ranges_of(_quadratic_map(x)))
+    d = fit_mlp(x, target, (10,), cfg, gates=x[:, 3:])
+    assert d.mse["val"] < 3e-5, d.mse
+    assert d.network.n_outputs == 9
+    pred = np.einsum("nj,njk->nk", x[:, 3:], d.network.forward(x).reshape(-1, 3, 3))
+    assert np.abs(pred - target).max() < 0.05 * np.abs(target).max()
+    # a masked-out target entry does not pull the fit
+    mask = np.ones(f.shape, bool)
+    mask[:50, 0] = False
+    bad = f.copy()
+    bad[:50, 0] = 1e6
+    e = fit_mlp(x, bad, (10,), cfg, mask=mask)
+    assert e.mse["val"] < 3e-5, e.mse
 
 
 def test_training_without_torch_says_how_to_install(monkeypatch):
@@ -189,18 +300,14 @@ def test_training_without_torch_says_how_to_install(monkeypatch):
 
 
 # -------------------------------------------------------------------------------- domain
+def _with_box(m, lo, hi):
+    return AnnForceModel(m.stages, m.coords, lo, hi, m.domain, m.failure_film_m,
+                         m.output_transform, m.output_scale)  # fmt: skip
+
+
 def test_domain_flags_training_ranges_barrel_and_speed():
     m = random_model()
-    narrow = AnnForceModel(
-        m.network,
-        m.x_lo * 0.5,
-        m.x_hi * 0.5,
-        m.f_lo,
-        m.f_hi,
-        m.domain,
-        m.output_transform,
-        m.output_scale,
-    )
+    narrow = _with_box(m, m.x_lo * 0.5, m.x_hi * 0.5)
     q = np.array(
         [
             [10e-6, 0, 0, 0, 0, 0],  # inside
@@ -214,6 +321,7 @@ def test_domain_flags_training_ranges_barrel_and_speed():
     fb = narrow.evaluate(q, SPEED)
     assert list(fb.codes) == [OK, OUTSIDE, OUTSIDE, OUTSIDE, OUTSIDE, OUTSIDE]
     assert np.isfinite(fb.forces[0]).all() and np.isnan(fb.forces[1:]).all()
+    assert np.isnan(fb.min_film_m[1:]).all()
     assert "training ranges: y" in fb.messages[1] and "ydot" in fb.messages[2]
     assert "160 µm" in fb.messages[4] and "collar-edge film" in fb.messages[5]
     # another speed than the trained one
@@ -230,8 +338,7 @@ def test_fast_domain_path_agrees_with_the_full_checks():
     # states on both sides of every limit: |y|, the collar-edge film, ydot, tilt rates,
     # the (narrowed) training range of theta; one by one (the float path) and in batches
     m = random_model()
-    m = AnnForceModel(m.network, m.x_lo * [1, 0.8, 1, 1, 1, 1], m.x_hi, m.f_lo, m.f_hi,
-                      m.domain, m.output_transform, m.output_scale)  # fmt: skip
+    m = _with_box(m, m.x_lo * [1, 0.8, 1, 1, 1, 1], m.x_hi)
     rng = np.random.default_rng(11)
     q = rng.uniform(-1.08, 1.08, (400, 6)) * BOX
     ref_dom, _ = m.domain.check(q, SPEED)
@@ -246,16 +353,45 @@ def test_fast_domain_path_agrees_with_the_full_checks():
     assert not m._inside(inside[:1], 1.01 * SPEED)
 
 
+def test_learnt_film_at_or_below_the_failure_film_is_a_film_failure():
+    # the film output g₄ = ln(h/h_fail): a net whose film output sits near 0 fails some
+    # states; exactly those with h <= h_fail, with NaN forces and the film reported
+    m = random_model(film_bias=0.0)
+    q = inside_states(200, seed=9, frac=0.9)
+    fb = m.evaluate(q, SPEED, jacobian=True)
+    h = SPEC.failure_film_m * np.exp(m.learnt(q)[:, 3])
+    np.testing.assert_allclose(fb.min_film_m, h, rtol=1e-12)
+    fail = h <= SPEC.failure_film_m
+    assert 10 < fail.sum() < 190
+    np.testing.assert_array_equal(fb.codes == FILM, fail)
+    assert np.isnan(fb.forces[fail]).all() and np.isfinite(fb.forces[~fail]).all()
+    assert np.isnan(fb.jacobian[fail]).all()
+    i = int(np.flatnonzero(fail)[0])
+    assert "film failure" in fb.messages[i] and f"{h[i] * 1e6:.2f} µm" in fb.messages[i]
+    one = m.evaluate(q[i], SPEED)
+    assert one.codes[0] == FILM and np.isnan(one.forces).all()
+
+
 # --------------------------------------------------------------------------------- files
-def _sidecar_for(spec, **extra):
+def _sidecar_for(m: AnnForceModel, spec, **extra):
     return {
         "inputs": ["y", "theta", "psi", "ydot", "thetadot", "psidot"],
         "outputs": ["fy", "mx", "mz"],
-        "input_min": (-BOX).tolist(),
-        "input_max": BOX.tolist(),
-        "output_min": [-4.0, -9, -8],
-        "output_max": [6.0, 9, 8],
+        "input_min": m.x_lo.tolist(),
+        "input_max": m.x_hi.tolist(),
+        "film_coordinates": {"half_clearance_m": H, "collar_radius_m": R},
+        "stages": {
+            name: {
+                "input_min": st.x_lo.tolist(),
+                "input_max": st.x_hi.tolist(),
+                "output_min": st.g_lo.tolist(),
+                "output_max": st.g_hi.tolist(),
+                "gate_scale": st.gate_scale.tolist(),
+            }
+            for (name, _, _), st in zip(STAGES, m.stages, strict=True)
+        },  # fmt: skip
         "output_transform": {"kind": "asinh", "scale": [3e4, 700, 700]},
+        "failure_film_m": spec.failure_film_m,
         "speed_rad_s": [SPEED, SPEED],
         "bearing": {"path": spec.source, "sha256": file_sha256(spec.source)},
         "solver": solver_settings(spec),
@@ -264,14 +400,13 @@ def _sidecar_for(spec, **extra):
 
 
 def test_files_round_trip_and_wrong_bearing_is_refused(tmp_path):
-    net = random_network((6, 5, 3))
+    m = random_model()
     path = tmp_path / "ann.npz"
-    write_ann(path, net, _sidecar_for(SPEC))
-    m = load(SPEC, path=path)
+    write_ann(path, [st.network for st in m.stages], _sidecar_for(m, SPEC))
+    back = load(SPEC, path=path)
     q = inside_states(3)
-    np.testing.assert_allclose(
-        m.evaluate(q, SPEED).forces, random_model_from(net).evaluate(q, SPEED).forces, rtol=1e-13
-    )
+    np.testing.assert_allclose(back.evaluate(q, SPEED).forces, m.evaluate(q, SPEED).forces,
+                               rtol=1e-13)  # fmt: skip
     # another bearing file: both hashes named
     other = tmp_path / "thrust_bearing.toml"
     other.write_text(open(SPEC.source).read() + "\n# another bearing\n")
@@ -282,55 +417,84 @@ def test_files_round_trip_and_wrong_bearing_is_refused(tmp_path):
     # the same file with other solver settings (viscosity) is another bearing too
     with pytest.raises(AnnError, match="solver settings"):
         load(SPEC.with_viscosity(0.02), path=path)
+    # a version-1 sidecar (one net) is refused with what to do
+    side = json.loads(sidecar_path(path).read_text())
+    sidecar_path(path).write_text(json.dumps({**side, "version": 1}))
+    with pytest.raises(AnnError, match="version 1.*retrain"):
+        read_ann(path)
+    sidecar_path(path).write_text(json.dumps(side))
     # weights that are not the sidecar's
-    np.savez(
-        path,
-        **{
-            "W0": net.weights[0] * 2,
-            "b0": net.biases[0],
-            "W1": net.weights[1],
-            "b1": net.biases[1],
-        },
-    )
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["rate_W0"] = arrays["rate_W0"] * 2
+    np.savez(path, **arrays)
     with pytest.raises(AnnError, match="sha256"):
         read_ann(path)
-
-
-def random_model_from(net):
-    dom = BarrelDomain.of(SPEC, speed_min_rad_s=SPEED, speed_max_rad_s=SPEED)
-    return AnnForceModel(net, -BOX, BOX, [-4.0, -9, -8], [6.0, 9, 8], dom, "asinh", [3e4, 700, 700])
 
 
 # ---------------------------------------------------------------------------- shipped net
 def test_shipped_net_matches_fresh_reynolds_states():
     m = make_force_model("ann", SPEC)
-    assert isinstance(m, AnnForceModel) and m.network.hidden == tuple(
-        m.sidecar["architecture"]["hidden"]
-    )
+    assert isinstance(m, AnnForceModel) and m.fused is not None
+    assert m.network.hidden == tuple(m.sidecar["architecture"]["rate"]["hidden"])
+    # fresh states (not design points): at rest on and off the S-curve's path, in motion
     q = np.array(
         [
-            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            [-80e-6, 5e-5, 0.0, 0.0, 0.0, 0.0],
+            [3.3e-6, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [-87.1e-6, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [101.7e-6, 1e-4, 0.0, 0.0, 0.0, 0.0],
+            [-80e-6, 5.3e-5, 1.1e-5, 0.0, 0.0, 0.0],
             [60e-6, 0.0, -8e-5, 0.05, 0.0, 0.0],
             [-40e-6, 2e-5, 3e-5, -0.02, 0.03, -0.02],
             [110e-6, -3e-5, 0.0, 0.0, 0.05, 0.0],
         ]
     )
-    ref = evaluate_many(SPEC, q, SPEED).forces
+    ref = evaluate_many(SPEC, q, SPEED)
     fb = m.evaluate(q, SPEED, jacobian=True)
-    assert fb.ok.all()
-    # the net's error floor near the centre is ~1e3 N and ~400 N m (docs/ann.md); a broken
-    # net (scalings, layer order, transform) is off by 1e4–1e8
-    tol = 0.1 * np.abs(ref) + [5e3, 600.0, 600.0]
-    assert (np.abs(fb.forces - ref) <= tol).all(), (fb.forces, ref)
-    # axial stiffness sign and size: a broken net fails this
-    kyy = -fb.jacobian[:, 0, 0]
-    assert (kyy > 0).all()
+    assert fb.ok.all() and not ref.failed.any()
+    # at rest the static nets: F_y within 1 % + 100 N (a wrong film weight, transform or
+    # stage sum is off by 10–1000 %); moments and states in motion within 5 % + 300 N m
+    rest = np.abs(q[:, 3:]).max(axis=1) == 0
+    err = np.abs(fb.forces - ref.forces)
+    static_tol = 0.01 * np.abs(ref.forces[rest, 0]) + 100.0
+    assert (err[rest, 0] <= static_tol).all(), (fb.forces, ref.forces)
+    tol = 0.05 * np.abs(ref.forces) + [2e3, 300.0, 300.0]
+    assert (err <= tol).all(), (fb.forces, ref.forces)
+    # the learnt film within 15 % + 1 µm of the solver's
+    assert (np.abs(fb.min_film_m - ref.min_film_m) <= 0.15 * ref.min_film_m + 1e-6).all()
+    # axial stiffness at rest against a central difference of the Reynolds solver
+    i = 1
+    dy = 0.5e-6
+    pm = np.array([q[i] + [dy, 0, 0, 0, 0, 0], q[i] - [dy, 0, 0, 0, 0, 0]])
+    k_ref = -np.diff(evaluate_many(SPEC, pm, SPEED).forces[::-1, 0])[0] / (2 * dy)
+    assert abs(-fb.jacobian[i, 0, 0] / k_ref - 1) < 0.03
+
+
+def test_shipped_net_flags_fresh_film_failures():
+    # states the Reynolds solver fails (films of 2–3.5 µm at the thin trailing edges near
+    # the walls, tilted, in motion) come back as film_failure; states with films of
+    # 9–10 µm (twice the threshold) and the centre as ok
+    m = make_force_model("ann", SPEC)
+    q = np.array(
+        [
+            [-159.61e-6, 3.067e-05, 2.376e-05, 0.1959, 0.1418, 0.1390],
+            [-146.36e-6, -6.412e-05, 6.687e-05, 0.3393, 0.1120, -0.1069],
+            [-128.99e-6, 1.4493e-4, -1.0589e-4, 0.0350, -0.1198, 0.1027],
+            [-117.27e-6, 1.116e-4, 1.0435e-4, 0.1854, 0.1253, -0.1171],
+            [-121.02e-6, -1.0855e-4, 1.2237e-4, -0.3712, 0.1007, -0.0539],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ]
+    )
+    ref = evaluate_many(SPEC, q, SPEED)
+    fb = m.evaluate(q, SPEED)
+    np.testing.assert_array_equal(fb.codes == FILM, ref.failed), (ref.min_film_m, fb.min_film_m)
+    assert ref.failed[:3].all() and not ref.failed[3:].any()
+    assert np.isnan(fb.forces[:3]).all() and np.isfinite(fb.forces[3:]).all()
 
 
 def test_shipped_sidecar_has_the_documented_keys_and_reproduction_commands():
     path = default_model_path() / "surrogates" / "ann.npz"
-    net, meta = read_ann(path)
+    _, meta = read_ann(path)
     assert set(SIDECAR_KEYS) <= set(meta)
     assert meta["command"].startswith("ssv train ") and "--seed" in meta["command"]
     assert meta["dataset_command"] and all(
@@ -343,24 +507,28 @@ def test_shipped_sidecar_has_the_documented_keys_and_reproduction_commands():
 
 
 # ----------------------------------------------------------------------------- ssv train
-def _tiny_dataset(tmp_path, n=300):
-    x = np.random.default_rng(9).uniform(-1, 1, (n, 6)) * BOX * [0.7, 0.5, 0.5, 1, 1, 1]
+def _tiny_dataset(tmp_path, n=420):
+    """Synthetic rows of the three kinds: aligned at rest, tilted at rest, in motion; a
+    few film failures (film learnt, forces not)."""
+    rng = np.random.default_rng(9)
+    x = rng.uniform(-1, 1, (n, 6)) * BOX * [0.7, 0.5, 0.5, 1, 1, 1]
+    x[:60, 1:] = 0.0
+    x[60:180, 3:] = 0.0
     f = _quadratic_map(x / BOX) * [1e5, 1e3, 1e3]
+    h = 40e-6 * (1 - x[:, 0] / 2e-4) - 0.1 * np.abs(x[:, 1]) * R
     codes = np.zeros(n, np.int8)
-    codes[:7] = 2  # film_failure rows: never trained on
-    f[:7] = np.nan
+    codes[::60] = FILM  # film_failure rows: their forces are never trained on
+    f[::60] = np.nan
     meta = {
         "format": "ssv-dataset",
         "version": 1,
         "bearing": {"path": SPEC.source, "sha256": file_sha256(SPEC.source)},
         "solver": solver_settings(SPEC),
         "seed": 1,
-        "design": {"text": "lhs:300"},
-        "command": "ssv dataset --design lhs:300 --seed 1 --out tiny.npz",
+        "design": {"text": "custom"},
+        "command": "ssv dataset --design lhs:420 --seed 1 --out tiny.npz",
     }
-    ds = Dataset(
-        x, np.full(n, SPEED), f, codes, np.full(n, 1e-5), np.zeros(n, np.int16), ("lhs:300",), meta
-    )
+    ds = Dataset(x, np.full(n, SPEED), f, codes, h, np.zeros(n, np.int16), ("custom",), meta)
     return write_dataset(tmp_path / "tiny.npz", ds)
 
 
@@ -368,51 +536,49 @@ def test_ssv_train_writes_weights_and_sidecar(tmp_path, capsys):
     pytest.importorskip("torch")
     data = _tiny_dataset(tmp_path)
     out = tmp_path / "net" / "ann.npz"
-    rc = ssv(
-        [
-            "train",
-            "--dataset",
-            str(data),
-            "--arch",
-            "8,4",
-            "--max-epochs",
-            "40",
-            "--patience",
-            "10",
-            "--seed",
-            "3",
-            "--threads",
-            "1",
-            "--out",
-            str(out),
-        ]
-    )
+    rc = ssv(["train", "--dataset", str(data), "--arch", "8,4", "--static-arch", "6,4",
+              "--line-arch", "4,4", "--max-epochs", "40", "--patience", "10", "--seed", "3",
+              "--threads", "1", "--out", str(out)])  # fmt: skip
     assert rc == 0
     text = capsys.readouterr().out
-    assert "MSE (scaled)" in text and "train" in text and "val" in text and "test" in text
+    assert "MSE (scaled)" in text and all(name in text for name, _, _ in STAGES)
     meta = json.loads(sidecar_path(out).read_text())
     assert set(SIDECAR_KEYS) <= set(meta)
-    assert meta["architecture"] == {
+    arch = meta["architecture"]
+    assert arch["rate"] == {
         "inputs": 6,
         "hidden": [8, 4],
-        "outputs": 3,
+        "outputs": 12,  # 4 learnt outputs per rate gate (ydot, thetadot, psidot)
         "activation": "tanh",
         "output_activation": "linear",
-        "parameters": 6 * 8 + 8 + 8 * 4 + 4 + 4 * 3 + 3,
+        "parameters": 6 * 8 + 8 + 8 * 4 + 4 + 4 * 12 + 12,
     }
-    assert meta["dataset"]["rows"] == 300 and meta["dataset"]["training_rows"] == 293
+    assert arch["line"]["inputs"] == 1 and arch["static"]["inputs"] == 3
+    assert meta["dataset"]["rows"] == 420 and meta["dataset"]["training_rows"] == 413
+    assert (meta["dataset"]["line_rows"], meta["dataset"]["static_rows"],
+            meta["dataset"]["rate_rows"]) == (60, 120, 240)  # fmt: skip
     (record,) = meta["dataset"]["files"]
     assert record["sha256"] == file_sha256(data) and record["path"] == str(data)
-    assert record["excluded_rows"] == {"film_failure": 7}
+    assert record["excluded_rows"] == {"film_failure": 7} and record["film_rows"] == 420
     assert meta["bearing"]["sha256"] == file_sha256(SPEC.source)
     assert meta["training"]["seed"] == 3 and meta["training"]["split"] == [0.8, 0.15, 0.05]
-    assert sum(meta["training"]["sizes"].values()) == 293
-    assert set(meta["mse"]) == {"train", "val", "test"}
+    assert sum(meta["training"]["rate"]["sizes"].values()) == 240
+    assert set(meta["mse"]) == {"line", "static", "rate"}
     assert "--arch 8,4" in meta["command"] and "--seed 3" in meta["command"]
-    assert meta["dataset_command"] == ["ssv dataset --design lhs:300 --seed 1 --out tiny.npz"]
-    assert load(SPEC, path=out).evaluate(inside_states(2), SPEED).ok.all()
+    assert meta["dataset_command"] == ["ssv dataset --design lhs:420 --seed 1 --out tiny.npz"]
+    m = load(SPEC, path=out)
+    assert m.fused is not None and m.evaluate(inside_states(2), SPEED).codes.max() <= FILM
     # a single-speed dataset cannot train a speed input
     assert ssv(["train", "--dataset", str(data), "--speed-input", "--out", str(out)]) == 2
+
+
+def test_ssv_train_needs_rows_at_rest(tmp_path):
+    pytest.importorskip("torch")
+    from solver.forces.ann_train import train_network
+
+    x = inside_states(100, seed=2)  # all in motion
+    with pytest.raises(AnnError, match="factorial-ends:61x9x9x1x1x1"):
+        train_network(x, _quadratic_map(x / BOX), np.full(100, 3e-5), SPEC)
 
 
 # -------------------------------------------------------------------------------- imports
@@ -440,3 +606,4 @@ def test_docs_python_example_runs():
     exec(compile(block, "docs/ann.md", "exec"), env)
     fb = env["fb"]
     assert fb.ok.all() and fb.forces.shape == (1, 3) and fb.jacobian.shape == (1, 3, 6)
+    assert fb.min_film_m.shape == (1,)

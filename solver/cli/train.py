@@ -1,10 +1,15 @@
-"""``ssv train``: train the ``ann`` collar-force surrogate on an ``ssv dataset`` file.
+"""``ssv train``: train the ``ann`` collar-force surrogate on ``ssv dataset`` files.
 
-    ssv train --dataset FILE [--arch 60,60] [--speed-input] [--seed S] [--max-epochs N]
-              [--patience P] [--optimizer lbfgs|adam] [--threads T] [--out PATH] [--json]
+    ssv train --dataset FILE [--dataset FILE ...] [--arch 60,60] [--static-arch 32,32]
+              [--line-arch 16,16] [--speed-input] [--seed S] [--max-epochs N]
+              [--rate-max-epochs N] [--patience P]
+              [--optimizer lbfgs|adam] [--output-transform asinh|linear] [--threads T]
+              [--out PATH] [--progress] [--json]
 
-Writes the weights (``.npz``) and the JSON sidecar (``docs/ann.md``) and prints the MSEs.
-torch is imported only here, inside the handler (``pip install torch==2.13.0``).
+The rows at rest without tilt train the line net, the other rows at rest the static net,
+the rows in motion the rate net (:mod:`solver.forces.ann`). Writes the weights (``.npz``)
+and the JSON sidecar (``docs/ann.md``) and prints the MSEs. torch is imported only here,
+inside the handler (``pip install torch==2.13.0``).
 """
 
 from __future__ import annotations
@@ -37,8 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train",
         help="train the ann collar-force surrogate on a dataset (needs torch)",
-        description="Train a tanh feed-forward network (the 'ann' force model, SPEC 7.3) "
-        "on the ok rows of an ssv-dataset file: inputs and outputs scaled to [-1, 1], "
+        description="Train the tanh feed-forward nets of the 'ann' force model (SPEC 7.3) "
+        "on ssv-dataset files: a line net on the rows at rest without tilt, a static net on "
+        "the other rows at rest and a rate net on the rows in motion (forces of ok rows, "
+        "minimum film of ok and film_failure rows); inputs and outputs scaled to [-1, 1], "
         "0.80/0.15/0.05 split, MSE, early stopping. Writes OUT (.npz weights) and its JSON "
         "sidecar (docs/ann.md). Needs torch (pip install torch==2.13.0); inference does not.",
     )
@@ -55,7 +62,23 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=_arch,
         default=d.hidden,
         metavar="H1,H2,...",
-        help=f"hidden units per layer (default {','.join(map(str, d.hidden))})",
+        help=f"hidden units per layer of the rate net (default {','.join(map(str, d.hidden))})",
+    )
+    p.add_argument(
+        "--static-arch",
+        type=_arch,
+        default=d.static_hidden,
+        metavar="H1,H2,...",
+        help="hidden units per layer of the static net (default "
+        f"{','.join(map(str, d.static_hidden))})",
+    )
+    p.add_argument(
+        "--line-arch",
+        type=_arch,
+        default=d.line_hidden,
+        metavar="H1,H2,...",
+        help="hidden units per layer of the line net (default "
+        f"{','.join(map(str, d.line_hidden))})",
     )
     p.add_argument(
         "--speed-input",
@@ -65,6 +88,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=d.seed, help=f"split and init seed ({d.seed})")
     p.add_argument(
         "--max-epochs", type=int, default=d.max_epochs, help=f"epoch limit (default {d.max_epochs})"
+    )
+    p.add_argument(
+        "--rate-max-epochs",
+        type=int,
+        default=None,
+        help="epoch limit of the rate net (default: --max-epochs; the line and static nets "
+        "are small and cheap, the rate net is not)",
     )
     p.add_argument(
         "--patience",
@@ -119,17 +149,21 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else default_path(spec)
     config = TrainConfig(
         hidden=args.arch,
+        static_hidden=args.static_arch,
+        line_hidden=args.line_arch,
         seed=args.seed,
         max_epochs=args.max_epochs,
+        rate_max_epochs=args.rate_max_epochs,
         patience=args.patience,
         optimizer=args.optimizer,
         threads=args.threads,
         output_transform=args.output_transform,
     )
 
-    def progress(e: int, tr: float, va: float) -> None:
+    def progress(stage: str, e: int, tr: float, va: float) -> None:
         if e % 50 == 0 or e == 1:
-            print(f"epoch {e:6d}  train {tr:.3e}  val {va:.3e}", file=sys.stderr, flush=True)
+            print(f"{stage:6s} epoch {e:6d}  train {tr:.3e}  val {va:.3e}", file=sys.stderr,
+                  flush=True)  # fmt: skip
 
     res, side = train_from_dataset(
         args.dataset,
@@ -143,18 +177,26 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         emit_json({**side, "out": str(out), "sidecar": str(sidecar_path(out))})
         return 0
+    from solver.forces.ann import STAGES
+
     tr = side["training"]
-    print(
-        f"ann {','.join(map(str, res.network.hidden))}: {res.network.n_parameters} parameters, "
-        f"{side['dataset']['training_rows']} training rows of {side['dataset']['rows']} "
-        f"({', '.join(map(str, args.dataset))})"
+    ds = side["dataset"]
+    names = [name for name, _, _ in STAGES]
+    nets = ", ".join(
+        f"{name} {','.join(map(str, st.network.hidden))} ({st.network.n_parameters} "
+        f"parameters, {ds[name + '_rows']} rows)"
+        for name, st in zip(names, res.stages, strict=True)
     )
-    rows = [[k, tr["sizes"][k], res.mse[k]] for k in ("train", "val", "test")]
-    print(format_table(["split", "rows", "MSE (scaled)"], rows, floatfmt=".3e"))
-    print(
-        f"epochs {res.epochs} (best {res.best_epoch}, stopped: {res.stopped}), "
-        f"{res.seconds:.1f} s, {args.optimizer}, seed {args.seed}"
-    )
+    print(f"ann: {nets}; {ds['training_rows']} force rows of {ds['rows']} "
+          f"({', '.join(map(str, args.dataset))})")  # fmt: skip
+    rows = [[name, k, tr[name]["sizes"][k], side["mse"][name][k]]
+            for name in names for k in ("train", "val", "test")]  # fmt: skip
+    print(format_table(["net", "split", "rows", "MSE (scaled)"], rows, floatfmt=".3e"))
+    for name in names:
+        t = tr[name]
+        print(f"{name}: epochs {t['epochs']} (best {t['best_epoch']}, stopped: {t['stopped']}), "
+              f"{t['seconds']:.1f} s")  # fmt: skip
+    print(f"{args.optimizer}, seed {args.seed}")
     print(f"wrote {out} and {sidecar_path(out)}")
     return 0
 
@@ -167,10 +209,15 @@ def _command_of(args: argparse.Namespace, out: Path) -> str:
     parts += [
         "--arch",
         ",".join(map(str, args.arch)),
+        "--static-arch",
+        ",".join(map(str, args.static_arch)),
+        "--line-arch",
+        ",".join(map(str, args.line_arch)),
         "--seed",
         str(args.seed),
         "--max-epochs",
         str(args.max_epochs),
+        *(["--rate-max-epochs", str(args.rate_max_epochs)] if args.rate_max_epochs else []),
         "--patience",
         str(args.patience),
         "--optimizer",

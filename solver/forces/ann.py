@@ -1,38 +1,61 @@
 """``ann``: a feed-forward network surrogate of the collar forces (SPEC §7.3, issue 10).
 
-A fully connected net, ``d`` inputs (the state ``(y, θ, ψ, ẏ, θ̇, ψ̇)``, optionally the
-speed as a 7th) to the three forces ``(F_y, M_x, M_z)``, tanh hidden layers and a linear
-output layer, inputs and outputs scaled to [−1, 1] from the training ranges:
+Three fully connected nets (tanh hidden layers, linear output layer, inputs and outputs
+scaled to [−1, 1] from their training ranges) learn, per state ``x = (y, θ, ψ, ẏ, θ̇, ψ̇)``
+(optionally the speed ``Ω`` as a further input of each), the four outputs
 
-    s = 2 (x − x_lo)/(x_hi − x_lo) − 1,
-    a₀ = s,  a_k = tanh(W_k a_{k−1} + b_k)  (k = 1 … L−1),  o = W_L a_{L−1} + b_L,
-    g = g_lo + (o + 1)(g_hi − g_lo)/2,   F = T⁻¹(g).
+    g = (T(w F_y), T(w M_x), T(w M_z), ln(h_min / h_fail))
 
-``T`` is the output transform (:data:`OUTPUT_TRANSFORMS`): ``linear`` (``g = F``, the
-reference's recipe) or ``asinh`` (``g = asinh(F/c)`` per output with a scale ``c``): the
-film forces span five decades over the barrel (squeeze films of 5–20 µm at 0.4 m/s give
-~1e8 N against ~1e4 N near the centre), and a range-scaled linear output spends the whole
-loss on the few extreme states; ``asinh`` is linear below ``c`` and logarithmic above, so
-the loss weighs relative errors (docs/ann.md, the study).
+in the film coordinates ``f = (ζ, τ_θ, τ_ψ, v)`` (:class:`FilmCoordinates`: ``ζ`` the log
+ratio of the two nominal films, ``τ`` the tilts over the films, ``v`` the rates; ``w(y)``
+the weight for which the aligned similarity law ``W h² = const`` of both sides is a
+quadratic in y) as a sum whose parts vanish where they must (:data:`STAGES`):
+
+    g = L(ζ) + Σ_{j ∈ τ} (f_j / a_j) S_j(ζ, τ) + Σ_{j ∈ v} (f_j / a_j) R_j(ζ, τ, v),
+
+``L`` the **line net** (trained on the rows at rest without tilt), ``S`` the **static net**
+(the other rows at rest) and ``R`` the **rate net** (the rows in motion), each on the
+residual of the nets before it; ``S`` and ``R`` have four outputs per gate feature
+``f_j`` (``a_j`` its largest training magnitude). A smooth function vanishing at ``v = 0``
+is ``Σ_j v_j ∫₀¹ ∂_j f(x, t v) dt`` (Hadamard's lemma), so the gated form loses nothing,
+and at rest the forces, the stiffness and the film are those of ``L`` and ``S`` exactly
+(at rest without tilt those of ``L``): the statics (the S-curve, the axial stiffness) live
+on that measure-zero slice of the 6-D domain, where one net trained on the whole domain
+spent its error budget on the squeeze forces (|F_y| up to 2e8 N at the walls against
+~2e4 N at rest) and missed the static force by 10–25 % (docs/ann.md).
+
+Each net: ``s = 2 (f − f_lo)/(f_hi − f_lo) − 1``, ``a_k = tanh(W_k a_{k−1} + b_k)``,
+``o = W_L a_{L−1} + b_L``; the line net's ``g = g_lo + (o + 1)(g_hi − g_lo)/2``, a gated
+net's ``g_hi ⊙ o_j`` per gate (:class:`Stage`). ``T`` is the force transform
+(:data:`OUTPUT_TRANSFORMS`): ``asinh`` (``asinh(wF/c)``, ``c`` the median ``|wF|`` of the
+training rows: linear below ``c``, logarithmic above, so that the loss weighs relative
+errors across the decades of squeeze force) or ``linear``. The fourth output is the
+**minimum film** over the pads, learnt from the ``min_film_m`` of the ``ok`` and
+``film_failure`` rows (whose forces are never learnt): a state with a learnt film
+``h_min ≤ h_fail`` (the bearing's failure film) is returned as ``film_failure`` with NaN
+forces, like the Reynolds solver's FAILED states — never a force the net was not trained
+for. (The barrel's collar-edge film ``cl/2 − |y| − R φ`` only bounds the pads' film from
+above: the pad tilts thin the trailing edges below it.)
 
 Inference is plain numpy from exported weights (torch is needed only to train them:
 :mod:`solver.forces.ann_train`, ``ssv train``). The scalings are folded into the first and
-last layers, so one state costs three small matrix-vector products and two ``tanh``. The
-Jacobian is analytic, by reverse accumulation through the layers (three outputs, so three
-backward sweeps of ``(N, 3, H)``):
+last layers. One state goes through the three nets fused into one block-diagonal net (one
+matrix–vector product per layer, :attr:`AnnForceModel.fused`); batches through each net,
+in float32 from :data:`FLOAT32_ROWS` rows without Jacobian. The Jacobian is analytic: the
+reverse accumulation ``∂o/∂f = W_L D_{L−1} … D₁ W₁`` (``D_k = diag(1 − a_k²)``) of each
+net, the gates' product rule, then the film coordinates' and ``w``'s chain rule.
 
-    ∂F/∂x = diag(f_half) W_L D_{L−1} W_{L−1} … D₁ W₁ diag(1/x_half),  D_k = diag(1 − a_k²).
+Files (``docs/ann.md``): ``NAME.npz`` holds ``line_W0, line_b0, …, static_W0, …,
+rate_W0, …`` (float64, ``W_k`` of shape (out, in), torch's layout); the sidecar
+``NAME.json`` holds the ranges, the gates, the architectures, the trained speed(s), the
+bearing file's sha256, the datasets' provenance, the training record and the sha256 of the
+npz. :func:`load` refuses weights made for another bearing file, for other solver settings
+(grid, viscosity), or of format version 1 (one net).
 
-Files (``docs/ann.md``): ``NAME.npz`` holds ``W0, b0, W1, b1, …`` (float64, ``W_k`` of
-shape (out, in), torch's layout); the sidecar ``NAME.json`` holds the ranges, the
-architecture, the trained speed(s), the bearing file's sha256, the dataset's provenance,
-the training record and the ``weights_sha256`` of the npz. :func:`load` refuses weights
-made for another bearing file, or for other solver settings (grid, viscosity).
-
-The domain of the model is the intersection of the training ranges (per-input min/max),
-the bearing's barrel (:class:`solver.forces.BarrelDomain`) and the trained speed (or the
-trained speed range when the speed is an input); other states are ``outside_domain`` with
-NaN forces, never extrapolated.
+The domain of the model is the intersection of the training ranges of the rows in motion
+(per-input min/max), the bearing's barrel (:class:`solver.forces.BarrelDomain`) and the
+trained speed (or the trained speed range when the speed is an input); other states are
+``outside_domain`` with NaN forces, never extrapolated.
 """
 
 from __future__ import annotations
@@ -50,22 +73,26 @@ import numpy as np
 
 from solver._blas import single_thread_blas
 from solver.collar import FORCE_UNITS, FORCES, STATE, as_states
-from solver.forces.base import OK, OUTSIDE, BarrelDomain, ForceBatch
+from solver.forces.base import FILM, OK, OUTSIDE, BarrelDomain, ForceBatch
 
 FORMAT = "ssv-ann"
-VERSION = 1
+VERSION = 2  #: 2: line, static and rate nets, the learnt film (1: one net)
 INPUT_UNITS = ("m", "rad", "rad", "m/s", "rad/s", "rad/s", "rad/s")  # the 7th: the speed
 #: Top-level keys of every sidecar (docs/ann.md explains each).
 SIDECAR_KEYS = (
     "format", "version", "model", "inputs", "input_units", "outputs", "output_units",
-    "input_min", "input_max", "output_min", "output_max", "output_transform", "speed_input",
-    "speed_rad_s", "bearing", "solver", "dataset", "training", "mse", "mse_units", "command",
-    "dataset_command", "architecture", "weights",
+    "learnt", "input_min", "input_max", "film_coordinates", "stages", "output_transform",
+    "failure_film_m", "speed_input", "speed_rad_s", "bearing", "solver", "dataset",
+    "training", "mse", "mse_units", "command", "dataset_command", "architecture", "weights",
 )  # fmt: skip
 #: Batches at least this large pin BLAS to one thread (multi-threaded OpenBLAS on the
 #: (N, 60) x (60, 60) products was 2.7x slower on the shared 2-core machines, benchmarks/ann.py);
 #: smaller ones never start BLAS threads and skip the pinning's ctypes calls.
 PIN_BLAS_ROWS = 64
+#: Batches at least this large (without Jacobian; not the finite-difference stencils of a
+#: few states) run the nets in float32 (the gates, the film coordinates and the output
+#: transform stay float64): 2x faster on 10 000 states.
+FLOAT32_ROWS = 1024
 #: Relative slack of the training-range check (a state on the boundary of the training
 #: ranges, read back through a decimal JSON, is inside).
 RANGE_RTOL = 1e-9
@@ -73,6 +100,8 @@ RANGE_RTOL = 1e-9
 
 #: ``g = T(F)``: the quantity the net learns per output, and ``dF/dg`` for the Jacobian.
 OUTPUT_TRANSFORMS = ("linear", "asinh")
+#: The learnt outputs: the three transformed forces and ``ln(h_min / h_fail)``.
+LEARNT = ("fy", "mx", "mz", "ln_min_film")
 
 
 def transform_outputs(F, kind: str, scale) -> np.ndarray:
@@ -106,6 +135,11 @@ def input_names(n_inputs: int) -> tuple[str, ...]:
     if n_inputs not in (6, 7):
         raise AnnError(f"an ann has 6 or 7 inputs, not {n_inputs}")
     return STATE + (("speed",) if n_inputs == 7 else ())
+
+
+def film_output(h_m, failure_film_m: float) -> np.ndarray:
+    """The learnt film output ``ln(h / h_fail)``: 0 at the failure film, negative below."""
+    return np.log(np.asarray(h_m, float) / failure_film_m)
 
 
 # ------------------------------------------------------------------------------ scaling
@@ -233,32 +267,42 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def write_ann(path: str | Path, network: Network, sidecar: Mapping[str, Any]) -> Path:
-    """Write the weights ``path`` (.npz) and its sidecar (.json); returns the sidecar path.
+def _arch(net: Network) -> dict[str, Any]:
+    return {
+        "inputs": net.n_inputs,
+        "hidden": list(net.hidden),
+        "outputs": net.n_outputs,
+        "activation": "tanh",
+        "output_activation": "linear",
+        "parameters": net.n_parameters,
+    }
 
-    ``sidecar`` is completed with ``format``, ``version``, the architecture and the
+
+def write_ann(path: str | Path, networks: Sequence[Network], sidecar: Mapping[str, Any]) -> Path:
+    """Write the weights ``path`` (.npz: the nets of :data:`STAGES`, in order, as
+    ``{stage}_W{k}``, ``{stage}_b{k}``) and its sidecar (.json); returns the sidecar path.
+
+    ``sidecar`` is completed with ``format``, ``version``, the architectures and the
     ``weights`` file name and sha256."""
     path = Path(path)
     if path.suffix != ".npz":
         raise AnnError(f"{path}: weights are written as .npz")
+    if len(networks) != len(STAGES):
+        raise AnnError(f"{len(networks)} nets, expected {len(STAGES)}")
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {}
-    for k, (w, b) in enumerate(zip(network.weights, network.biases, strict=True)):
-        arrays[f"W{k}"], arrays[f"b{k}"] = w, b
+    for (name, _, _), net in zip(STAGES, networks, strict=True):
+        for k, (w, b) in enumerate(zip(net.weights, net.biases, strict=True)):
+            arrays[f"{name}_W{k}"], arrays[f"{name}_b{k}"] = w, b
     with open(path, "wb") as fh:  # a file handle: numpy writes no timestamps, bytes repeat
         np.savez(fh, **arrays)
+    arch = {name: _arch(net) for (name, _, _), net in zip(STAGES, networks, strict=True)}
+    arch["parameters"] = sum(net.n_parameters for net in networks)
     record = {
         "format": FORMAT,
         "version": VERSION,
         **dict(sidecar),
-        "architecture": {
-            "inputs": network.n_inputs,
-            "hidden": list(network.hidden),
-            "outputs": network.n_outputs,
-            "activation": "tanh",
-            "output_activation": "linear",
-            "parameters": network.n_parameters,
-        },
+        "architecture": arch,
         "weights": {"file": path.name, "sha256": _sha256(path)},
     }
     side = sidecar_path(path)
@@ -266,9 +310,19 @@ def write_ann(path: str | Path, network: Network, sidecar: Mapping[str, Any]) ->
     return side
 
 
-def read_ann(path: str | Path) -> tuple[Network, dict]:
-    """The network (scaled units) and the sidecar of a weights file; :class:`AnnError`
-    when either is missing, malformed or they do not belong together."""
+def _net_from(z, prefix: str) -> Network:
+    n = len([k for k in z.files if k.startswith(prefix + "W")])
+    if n == 0:
+        raise KeyError(f"no {prefix}W0")
+    return Network(
+        tuple(z[f"{prefix}W{k}"] for k in range(n)), tuple(z[f"{prefix}b{k}"] for k in range(n))
+    )
+
+
+def read_ann(path: str | Path) -> tuple[tuple[Network, ...], dict]:
+    """The nets of :data:`STAGES` (scaled units) and the sidecar of a weights file;
+    :class:`AnnError` when either file is missing, malformed, of another format version,
+    or they do not belong together."""
     path = Path(path)
     side = sidecar_path(path)
     for p in (path, side):
@@ -280,8 +334,12 @@ def read_ann(path: str | Path) -> tuple[Network, dict]:
         raise AnnError(f"{side}: not JSON ({exc})") from None
     if meta.get("format") != FORMAT:
         raise AnnError(f"{side}: not an {FORMAT} sidecar")
-    if int(meta.get("version", 0)) > VERSION:
-        raise AnnError(f"{side}: {FORMAT} version {meta['version']} is newer than {VERSION}")
+    if int(meta.get("version", 0)) != VERSION:
+        raise AnnError(
+            f"{side}: {FORMAT} version {meta.get('version')}, this reader reads version "
+            f"{VERSION} (line, static and rate nets, the learnt film): retrain with ssv "
+            "train (docs/ann.md)"
+        )
     stored = meta.get("weights", {}).get("sha256")
     if stored != _sha256(path):
         raise AnnError(
@@ -290,67 +348,245 @@ def read_ann(path: str | Path) -> tuple[Network, dict]:
         )
     try:
         with np.load(path, allow_pickle=False) as z:
-            n = len([k for k in z.files if k.startswith("W")])
-            net = Network(tuple(z[f"W{k}"] for k in range(n)), tuple(z[f"b{k}"] for k in range(n)))
+            nets = tuple(_net_from(z, f"{name}_") for name, _, _ in STAGES)
     except (OSError, ValueError, KeyError) as exc:
         raise AnnError(f"{path}: not an ann weights file ({exc})") from None
-    return net, meta
+    return nets, meta
+
+
+# ----------------------------------------------------------------------- film coordinates
+@dataclass(frozen=True)
+class FilmCoordinates:
+    """The bijective change of variables the nets see (``H`` the half clearance, ``R`` the
+    collar radius): ``ζ = ln((H + y)/(H − y))`` (the log ratio of the two nominal films,
+    ±∞ at the walls), ``τ = (θ, ψ) · s(y)`` with ``s = R H/(H² − y²)`` (the collar-edge
+    tilt over the harmonic mean of the films, smooth in y), rates and speed unchanged; and
+    the output weight ``w(y) = ((H² − y²)/H²)²`` (the nets learn ``w · F``, for which the
+    similarity law ``W h² = const`` of each side, ``F_y = c_d/(H + y)² − c_r/(H − y)²``,
+    is a quadratic in y: the film stiffening at the clearance ends is taken out)."""
+
+    half_clearance_m: float
+    collar_radius_m: float
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """Features (N, d) of inputs (N, d) (``y, θ, ψ`` replaced by ``ζ, τ_θ, τ_ψ``)."""
+        H, R = self.half_clearance_m, self.collar_radius_m
+        y = x[:, 0]
+        d = H * H - y * y
+        f = x.copy()
+        f[:, 0] = np.log((H + y) / (H - y))
+        s = R * H / d
+        f[:, 1] = x[:, 1] * s
+        f[:, 2] = x[:, 2] * s
+        return f
+
+    def features_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """``∂f/∂(y, θ, ψ)`` (N, 3, 3) (the rates and the speed map to themselves)."""
+        H, R = self.half_clearance_m, self.collar_radius_m
+        y = x[:, 0]
+        d = H * H - y * y
+        s = R * H / d
+        ds = 2.0 * R * H * y / (d * d)
+        J = np.zeros((x.shape[0], 3, 3))
+        J[:, 0, 0] = 2.0 * H / d
+        J[:, 1, 0] = x[:, 1] * ds
+        J[:, 2, 0] = x[:, 2] * ds
+        J[:, 1, 1] = s
+        J[:, 2, 2] = s
+        return J
+
+    def weight(self, y) -> np.ndarray:
+        """``w(y) = ((H² − y²)/H²)²`` (N,)."""
+        u = np.asarray(y, float) / self.half_clearance_m
+        return (1.0 - u * u) ** 2
+
+    def weight_log_derivative(self, y) -> np.ndarray:
+        """``w′/w = −4y/(H² − y²)`` (N,)."""
+        y = np.asarray(y, float)
+        H = self.half_clearance_m
+        return -4.0 * y / (H * H - y * y)
+
+
+# ------------------------------------------------------------------------------- stages
+#: The stages of the decomposition: name, the feature columns the net reads (of the six
+#: ``ζ, τ_θ, τ_ψ, ẏ, θ̇, ψ̇``; the speed is appended when it is an input) and its gate
+#: columns (None for the base stage): a gated stage's net has 4 outputs per gate column
+#: and contributes ``Σ_j (f_j / a_j) · O_j(f)``, zero where its gate features are zero.
+STAGES = (
+    ("line", (0,), None),
+    ("static", (0, 1, 2), (1, 2)),
+    ("rate", (0, 1, 2, 3, 4, 5), (3, 4, 5)),
+)
+
+
+def stage_columns(stage: int, n_inputs: int) -> tuple[int, ...]:
+    """Feature columns of stage ``stage`` for ``n_inputs`` (6, or 7 with the speed)."""
+    return STAGES[stage][1] + ((6,) if n_inputs == 7 else ())
+
+
+@dataclass(frozen=True, eq=False)
+class Stage:
+    """One net of the decomposition in scaled units with its scalings: ``x_lo, x_hi`` the
+    training ranges of its (feature) inputs; ``g_lo, g_hi`` (4) the ranges of its learnt
+    outputs, ``g = g_lo + (o + 1)(g_hi − g_lo)/2`` (the base stage), or for a gated stage
+    ``g_lo = −g_hi``, the largest magnitudes of its residuals, and ``gate_scale`` (one per
+    gate column) the largest magnitudes of the gate features:
+    ``g = g_hi ⊙ Σ_j (f_j / gate_scale_j) o_j`` with ``o_j`` the net's j-th group of four
+    outputs (all in [−1, 1])."""
+
+    network: Network
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+    g_lo: np.ndarray
+    g_hi: np.ndarray
+    gate_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        for k in ("x_lo", "x_hi", "g_lo", "g_hi", "gate_scale"):
+            object.__setattr__(self, k, np.atleast_1d(np.asarray(getattr(self, k), float)))
+        d = self.network.n_inputs
+        n_out = len(LEARNT) * max(1, self.gate_scale.size)
+        if self.x_lo.shape != (d,) or self.x_hi.shape != (d,):
+            raise AnnError(f"input ranges of shape {self.x_lo.shape} for a net of {d} inputs")
+        if self.network.n_outputs != n_out or self.g_lo.shape != (len(LEARNT),):
+            raise AnnError(
+                f"a net of {self.gate_scale.size} gates learns {n_out} outputs "
+                f"({len(LEARNT)} per gate: {LEARNT}), not {self.network.n_outputs}"
+            )
+        if self.gate_scale.size and not (self.gate_scale > 0).all():
+            raise AnnError(f"gate scales must be > 0, got {self.gate_scale}")
+        reps = max(1, self.gate_scale.size)
+        object.__setattr__(
+            self,
+            "physical",
+            self.network.scaled(self.x_lo, self.x_hi, np.tile(self.g_lo, reps),
+                                np.tile(self.g_hi, reps)),
+        )  # fmt: skip
+        phys = self.physical
+        object.__setattr__(self, "_layers32", tuple(
+            (np.ascontiguousarray(w.T, np.float32), b.astype(np.float32))
+            for w, b in zip(phys.weights, phys.biases, strict=True)
+        ))  # fmt: skip
+
+    def forward32(self, a: np.ndarray) -> np.ndarray:
+        """The physical net on a float32 batch (N, d) → (N, m) float32: the batched path
+        without Jacobian (float32 tanh and products are 2–5x faster than float64; the
+        relative difference, ~1e-6, is far below the net's error)."""
+        layers = self._layers32
+        for wt, b in layers[:-1]:
+            a = a @ wt
+            a += b
+            np.tanh(a, out=a)
+        wt, b = layers[-1]
+        out = a @ wt
+        out += b
+        return out
 
 
 # -------------------------------------------------------------------------------- model
 @dataclass(frozen=True, eq=False)
 class AnnForceModel:
-    """The network behind the :class:`solver.forces.ForceModel` protocol.
+    """The nets of the decomposition behind the :class:`solver.forces.ForceModel` protocol.
 
-    ``network`` maps scaled inputs to scaled outputs; ``x_lo, x_hi`` (d,) are the training
-    ranges of the inputs (SI; d = 6, or 7 with the speed, rad/s, last), ``f_lo, f_hi`` (3,)
-    those of the learnt outputs ``g = T(F)`` (``output_transform`` with ``output_scale``
-    (3,)); ``domain`` the barrel at the trained speed(s); ``sidecar`` the provenance."""
+    ``stages`` (:data:`STAGES` order: line, static, rate), ``coords`` the film coordinates,
+    ``x_lo, x_hi`` (6 or 7) the training box of the raw inputs (SI; the speed in rad/s,
+    last), ``failure_film_m`` the film at or below which a state fails (the bearing's),
+    ``domain`` the barrel at the trained speed(s), ``sidecar`` the provenance."""
 
-    network: Network
+    stages: tuple[Stage, ...]
+    coords: FilmCoordinates
     x_lo: np.ndarray
     x_hi: np.ndarray
-    f_lo: np.ndarray
-    f_hi: np.ndarray
     domain: BarrelDomain
-    output_transform: str = "linear"
+    failure_film_m: float
+    output_transform: str = "asinh"
     output_scale: np.ndarray | None = None
     sidecar: Mapping[str, Any] = field(default_factory=dict)
     name: str = "ann"
     analytic_jacobian: bool = True
 
     def __post_init__(self) -> None:
-        for k in ("x_lo", "x_hi", "f_lo", "f_hi"):
+        for k in ("x_lo", "x_hi"):
             object.__setattr__(self, k, np.asarray(getattr(self, k), float))
-        d = self.network.n_inputs
+        d = self.x_lo.shape[0]
         input_names(d)
-        if self.x_lo.shape != (d,) or self.x_hi.shape != (d,):
-            raise AnnError(f"input ranges of shape {self.x_lo.shape} for {d} inputs")
-        if self.network.n_outputs != 3 or self.f_lo.shape != (3,) or self.f_hi.shape != (3,):
-            raise AnnError(f"an ann force model has the 3 outputs {FORCES}")
+        if len(self.stages) != len(STAGES):
+            raise AnnError(f"{len(self.stages)} nets, expected {len(STAGES)}: "
+                           f"{', '.join(s[0] for s in STAGES)}")  # fmt: skip
+        for k, st in enumerate(self.stages):
+            if st.network.n_inputs != len(stage_columns(k, d)):
+                raise AnnError(f"the {STAGES[k][0]} net has {st.network.n_inputs} inputs, "
+                               f"expected {len(stage_columns(k, d))}")  # fmt: skip
         if self.output_transform not in OUTPUT_TRANSFORMS:
             raise AnnError(f"unknown output transform {self.output_transform!r}")
         if self.output_transform != "linear":
             object.__setattr__(self, "output_scale", np.asarray(self.output_scale, float))
+        if not self.failure_film_m > 0:
+            raise AnnError(f"failure_film_m must be > 0 m, got {self.failure_film_m}")
         object.__setattr__(self, "sidecar", MappingProxyType(dict(self.sidecar)))
-        object.__setattr__(
-            self, "_physical", self.network.scaled(self.x_lo, self.x_hi, self.f_lo, self.f_hi)
-        )
+        cols = []
+        for k, st in enumerate(self.stages):
+            c = list(stage_columns(k, d))
+            gate = STAGES[k][2]
+            if (gate is None) != (st.gate_scale.size == 0) or (
+                gate is not None and len(gate) != st.gate_scale.size
+            ):
+                raise AnnError(f"the {STAGES[k][0]} net has {st.gate_scale.size} gates, "
+                               f"expected {0 if gate is None else len(gate)}")  # fmt: skip
+            cols.append((c, None if gate is None else [c.index(j) for j in gate]))
+        object.__setattr__(self, "_cols", tuple(cols))
+        # the gates of all stages in output order: g = z · O with z = (1, f_gates / scales)
+        # and O the nets' outputs stacked as (1 + gates, 4) blocks
+        gidx = [c[j] for c, gate in cols if gate is not None for j in gate]
+        ginv = np.concatenate([1.0 / st.gate_scale for st in self.stages])
+        object.__setattr__(self, "_gidx", np.array(gidx, int))
+        object.__setattr__(self, "_ginv", ginv)
+        object.__setattr__(self, "_fused", self._fuse(d))
         span = self.x_hi - self.x_lo
         object.__setattr__(self, "_lo", self.x_lo - RANGE_RTOL * span)
         object.__setattr__(self, "_hi", self.x_hi + RANGE_RTOL * span)
         object.__setattr__(self, "_lo_list", self._lo.tolist())
         object.__setattr__(self, "_hi_list", self._hi.tolist())
 
-    @property
-    def speed_input(self) -> bool:
-        """True when the speed is the 7th input (trained over a speed range)."""
-        return self.network.n_inputs == 7
+    def _fuse(self, d: int) -> Network | None:
+        """The three nets as one block-diagonal net of the features (d) → their outputs
+        stacked (4 + 8 + 12), in physical units: one state is then one matrix–vector
+        product per layer (the gates are applied after it). None when the nets differ in
+        depth (then each net is evaluated on its own)."""
+        depths = {len(st.network.weights) for st in self.stages}
+        if len(depths) != 1:
+            return None
+        nets = [st.physical for st in self.stages]
+        L = depths.pop()
+        ws, bs = [], []
+        for layer in range(L):
+            rows = [net.weights[layer].shape[0] for net in nets]
+            ins = [net.weights[layer].shape[1] for net in nets]
+            W = np.zeros((sum(rows), d if layer == 0 else sum(ins)))
+            for i, (net, (cols, _)) in enumerate(zip(nets, self._cols, strict=True)):
+                r = slice(sum(rows[:i]), sum(rows[: i + 1]))
+                if layer == 0:
+                    W[r, cols] = net.weights[0]
+                else:
+                    W[r, sum(ins[:i]) : sum(ins[: i + 1])] = net.weights[layer]
+            ws.append(W)
+            bs.append(np.concatenate([net.biases[layer] for net in nets]))
+        return Network(tuple(ws), tuple(bs))
 
     @property
-    def physical(self) -> Network:
-        """The network in SI units (inputs x, outputs F), scalings folded in."""
-        return self._physical
+    def fused(self) -> Network | None:
+        """The block-diagonal single net of the decomposition (features → g), or None."""
+        return self._fused
+
+    @property
+    def speed_input(self) -> bool:
+        """True when the speed is an input (trained over a speed range)."""
+        return self.x_lo.shape[0] == 7
+
+    @property
+    def network(self) -> Network:
+        """The rate net (the largest)."""
+        return self.stages[-1].network
 
     def _inputs(self, q: np.ndarray, speed_rad_s: float) -> np.ndarray:
         if not self.speed_input:
@@ -359,7 +595,8 @@ class AnnForceModel:
 
     def check(self, states, speed_rad_s: float) -> tuple[np.ndarray, tuple[str, ...]]:
         """Codes (OK or OUTSIDE) and messages per row: the barrel and the trained speed(s)
-        (:meth:`BarrelDomain.check`), then the training ranges."""
+        (:meth:`BarrelDomain.check`), then the training ranges (film failures are found by
+        :meth:`evaluate`, from the learnt film)."""
         q = as_states(states)
         if self._inside(q, speed_rad_s):
             # the common case, without the per-row messages (the single-state budget)
@@ -413,40 +650,188 @@ class AnnForceModel:
         )
 
     def evaluate(self, states, speed_rad_s: float, *, jacobian: bool = False) -> ForceBatch:
-        """Forces (N, 3) at states (N, 6) (or (6,)); NaN and ``outside_domain`` where a
-        state leaves the barrel, the training ranges or the trained speed(s); with
-        ``jacobian`` the analytic ``∂F/∂state`` (N, 3, 6)."""
+        """Forces (N, 3) at states (N, 6) (or (6,)) and the learnt minimum film
+        ``min_film_m`` (N,); NaN and ``outside_domain`` where a state leaves the barrel,
+        the training ranges or the trained speed(s); NaN forces and ``film_failure`` where
+        the learnt film is at or below the failure film; with ``jacobian`` the analytic
+        ``∂F/∂state`` (N, 3, 6)."""
         q = as_states(states)
         n = q.shape[0]
+        if n == 1 and not jacobian and self._fused is not None and self._inside(q, speed_rad_s):
+            # one state inside the domain: the single-state budget (no per-row bookkeeping)
+            F, h = self._one(self._inputs(q, speed_rad_s)[0])
+            if h > self.failure_film_m:
+                return ForceBatch(F[None, :], np.zeros(1, np.int8), ("",), {"evaluations": 1},
+                                  None, np.array([h]))  # fmt: skip
         codes, msgs = self.check(q, speed_rad_s)
         x = self._inputs(q, speed_rad_s)
-        J = None
+        if codes.any():  # the nets see only states inside (film coordinates are finite)
+            x = x.copy()
+            x[codes != OK] = 0.0
         if n >= PIN_BLAS_ROWS:
             with single_thread_blas():
-                F, J = self._run(x, jacobian)
+                F, h, J = self._run(x, jacobian)
         else:
-            F, J = self._run(x, jacobian)
+            F, h, J = self._run(x, jacobian)
+        fail = h <= self.failure_film_m
+        if fail.any():
+            fail &= codes == OK
+            if fail.any():
+                codes, msgs = codes.copy(), list(msgs)
+                for i in np.flatnonzero(fail):
+                    codes[i] = FILM
+                    msgs[i] = (f"learnt minimum film {h[i] * 1e6:.2f} µm <= "
+                               f"{self.failure_film_m * 1e6:.2f} µm (film failure)")  # fmt: skip
+                msgs = tuple(msgs)
         if codes.any():
             bad = codes != OK
             F[bad] = np.nan
+            h[codes == OUTSIDE] = np.nan
             if J is not None:
                 J[bad] = np.nan
-        return ForceBatch(F, codes, msgs, {"evaluations": n}, J)
+        return ForceBatch(F, codes, msgs, {"evaluations": n}, J, h)
 
-    def _run(self, x: np.ndarray, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        net = self._physical
+    def learnt(self, x: np.ndarray) -> np.ndarray:
+        """The learnt outputs ``g`` (N, 4) of inputs x (N, d): the line net, plus the
+        static and the rate nets each contracted with its scaled gate features."""
+        return self._learnt(self.coords.features(np.atleast_2d(np.asarray(x, float))))
+
+    def _combine(self, f: np.ndarray, outs) -> np.ndarray:
+        """``g`` (N, 4) from the nets' outputs (one (N, 4·G) array per stage):
+        ``g = O₀ + Σ_j (f_j / a_j) O_j`` over the gates of all stages."""
+        n = f.shape[0]
+        z = np.empty((n, 1 + self._gidx.size))
+        z[:, 0] = 1.0
+        z[:, 1:] = f[:, self._gidx] * self._ginv
+        O = np.concatenate(outs, axis=1).reshape(n, z.shape[1], len(LEARNT))
+        return np.einsum("nb,nbk->nk", z, O)
+
+    def _combine_jacobian(self, f: np.ndarray, outs, jacs) -> tuple[np.ndarray, np.ndarray]:
+        """``g`` (N, 4) and ``∂g/∂f`` (N, 4, d) from the nets' outputs and their Jacobians
+        in the features (N, 4·G, d): ``Σ_b z_b ∂O_b/∂f + Σ_j O_j ∂z_j/∂f``."""
+        n, d = f.shape
+        z = np.empty((n, 1 + self._gidx.size))
+        z[:, 0] = 1.0
+        z[:, 1:] = f[:, self._gidx] * self._ginv
+        O = np.concatenate(outs, axis=1).reshape(n, z.shape[1], len(LEARNT))
+        JO = np.concatenate(jacs, axis=1).reshape(n, z.shape[1], len(LEARNT), d)
+        g = np.einsum("nb,nbk->nk", z, O)
+        J = np.einsum("nb,nbkd->nkd", z, JO)
+        for j, (col, inv) in enumerate(zip(self._gidx, self._ginv, strict=True)):
+            J[:, :, col] += O[:, 1 + j, :] * inv
+        return g, J
+
+    def _learnt(self, f: np.ndarray) -> np.ndarray:
+        if f.shape[0] >= FLOAT32_ROWS:
+            f32 = f.astype(np.float32)
+            outs = [
+                st.forward32(f32[:, cols])
+                for st, (cols, _) in zip(self.stages, self._cols, strict=True)
+            ]
+            return self._combine(f, [o.astype(float) for o in outs])
+        outs = [
+            st.physical.forward(f[:, cols])
+            for st, (cols, _) in zip(self.stages, self._cols, strict=True)
+        ]
+        return self._combine(f, outs)
+
+    def _learnt_jacobian(self, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``g`` (N, 4) and ``∂g/∂f`` (N, 4, d) (features)."""
+        n, d = f.shape
+        outs, jacs = [], []
+        for st, (cols, _) in zip(self.stages, self._cols, strict=True):
+            o, Jo = st.physical.forward_jacobian(f[:, cols])
+            Jd = np.zeros((n, Jo.shape[1], d))
+            Jd[:, :, cols] = Jo
+            outs.append(o)
+            jacs.append(Jd)
+        return self._combine_jacobian(f, outs, jacs)
+
+    def _run(self, x: np.ndarray, jacobian: bool):
+        if x.shape[0] == 1 and self._fused is not None:
+            return self._run_one(x, jacobian)
+        f = self.coords.features(x)
         J = None
         if jacobian:
-            g, J = net.forward_jacobian(x)
-            J = J[:, :, :6]
-        elif x.shape[0] == 1:
-            g = net.forward(x[0])[None, :]
+            g, Jf = self._learnt_jacobian(f)
+            # chain rule through the film coordinates: ∂g/∂x = ∂g/∂f ∂f/∂x
+            Jx = Jf[:, :3, :6].copy()
+            Jx[:, :, :3] = np.einsum(
+                "nij,njk->nik", Jf[:, :3, :3], self.coords.features_jacobian(x)
+            )
         else:
-            g = net.forward(x)
-        F, dF = inverse_outputs(g, self.output_transform, self.output_scale, derivative=jacobian)
-        if J is not None and dF is not None:
-            J *= dF[:, :, None]
-        return F, J
+            g = self._learnt(f)
+        w = self.coords.weight(x[:, 0])
+        G, dG = inverse_outputs(g[:, :3], self.output_transform, self.output_scale,
+                                derivative=jacobian)  # fmt: skip
+        F = G / w[:, None]
+        if jacobian:
+            # F = G(g)/w(y): ∂F/∂x = G′ ∂g/∂x / w − F (w′/w) e_y
+            J = Jx if dG is None else Jx * dG[:, :, None]
+            J /= w[:, None, None]
+            J[:, :, 0] -= F * self.coords.weight_log_derivative(x[:, 0])[:, None]
+        h = self.failure_film_m * np.exp(g[:, 3])
+        return F, h, J
+
+    def _one(self, x: np.ndarray) -> tuple[np.ndarray, float]:
+        """Forces (3,) and the learnt film of one state (d,) through the fused net, in as
+        few numpy calls as the budget allows (the same numbers as :meth:`_run`; a test)."""
+        c = self.coords
+        H, R = c.half_clearance_m, c.collar_radius_m
+        y = float(x[0])
+        dd = H * H - y * y
+        sc = R * H / dd
+        f = x.copy()
+        f[0] = math.log((H + y) / (H - y))
+        f[1] *= sc
+        f[2] *= sc
+        O = self._fused.forward(f).reshape(-1, len(LEARNT))
+        g = O[0] + (f[self._gidx] * self._ginv) @ O[1:]
+        w = (dd / (H * H)) ** 2
+        if self.output_transform == "asinh":
+            F = np.sinh(g[:3]) * self.output_scale
+        else:
+            F = g[:3].copy()
+        F /= w
+        return F, self.failure_film_m * math.exp(g[3])
+
+    def _run_one(self, x: np.ndarray, jacobian: bool):
+        """One state through the fused net, the film coordinates in plain floats (the
+        single-state budget); the same numbers as the batched path (a test)."""
+        c = self.coords
+        H, R = c.half_clearance_m, c.collar_radius_m
+        y, th, ps = float(x[0, 0]), float(x[0, 1]), float(x[0, 2])
+        dd = H * H - y * y
+        sc = R * H / dd
+        f = x[0].copy()
+        f[0] = math.log((H + y) / (H - y))
+        f[1] = th * sc
+        f[2] = ps * sc
+        w = (dd / (H * H)) ** 2
+        J = None
+        if jacobian:
+            o, Jo = self._fused.forward_jacobian(f[None, :])
+            g, Jf = self._combine_jacobian(f[None, :], [o], [Jo])
+            Jf = Jf[:, :3, :6]
+            Jx = Jf.copy()
+            ds = 2.0 * R * H * y / (dd * dd)
+            Jx[:, :, 0] = Jf[:, :, 0] * (2.0 * H / dd) + (Jf[:, :, 1] * th + Jf[:, :, 2] * ps) * ds
+            Jx[:, :, 1] = Jf[:, :, 1] * sc
+            Jx[:, :, 2] = Jf[:, :, 2] * sc
+        else:
+            o = self._fused.forward(f)
+            z = f[self._gidx] * self._ginv
+            O = o.reshape(-1, len(LEARNT))
+            g = (O[0] + z @ O[1:])[None, :]
+        G, dG = inverse_outputs(g[:, :3], self.output_transform, self.output_scale,
+                                derivative=jacobian)  # fmt: skip
+        F = G / w
+        if jacobian:
+            J = Jx if dG is None else Jx * dG[:, :, None]
+            J /= w
+            J[:, :, 0] += F * (4.0 * y / dd)
+        h = self.failure_film_m * np.exp(g[:, 3])
+        return F, h, J
 
 
 def default_path(spec) -> Path:
@@ -485,38 +870,44 @@ def check_bearing(spec, meta: Mapping[str, Any], where: str | Path) -> None:
         )
 
 
-def from_sidecar(network: Network, meta: Mapping[str, Any], spec) -> AnnForceModel:
-    """The model of a network and its sidecar for the bearing ``spec`` (no checks)."""
+def from_sidecar(networks: Sequence[Network], meta: Mapping[str, Any], spec) -> AnnForceModel:
+    """The model of the nets and their sidecar for the bearing ``spec`` (no checks)."""
     lo, hi = meta["speed_rad_s"]
     domain = BarrelDomain.of(spec, speed_min_rad_s=float(lo), speed_max_rad_s=float(hi))
     tr = meta.get("output_transform", {"kind": "linear"})
-    return AnnForceModel(
-        network,
-        meta["input_min"],
-        meta["input_max"],
-        meta["output_min"],
-        meta["output_max"],
-        domain,
-        tr["kind"],
-        tr.get("scale"),
-        meta,
+    stages = tuple(
+        Stage(
+            net,
+            s["input_min"],
+            s["input_max"],
+            s["output_min"],
+            s["output_max"],
+            s["gate_scale"],
+        )  # fmt: skip
+        for net, s in zip(networks, (meta["stages"][name] for name, _, _ in STAGES), strict=True)
     )
+    fc = meta["film_coordinates"]
+    coords = FilmCoordinates(float(fc["half_clearance_m"]), float(fc["collar_radius_m"]))
+    return AnnForceModel(
+        stages, coords, meta["input_min"], meta["input_max"], domain,
+        float(meta["failure_film_m"]), tr["kind"], tr.get("scale"), meta,
+    )  # fmt: skip
 
 
 def load(spec, *, path: str | Path | None = None) -> AnnForceModel:
-    """The trained net for the bearing ``spec`` (default: ``surrogates/ann.npz`` beside the
-    bearing file). Raises :class:`AnnError` for missing files or weights made for another
-    bearing file (both sha256 named) or other solver settings."""
+    """The trained nets for the bearing ``spec`` (default: ``surrogates/ann.npz`` beside
+    the bearing file). Raises :class:`AnnError` for missing files or weights made for
+    another bearing file (both sha256 named) or other solver settings."""
     path = Path(path) if path is not None else default_path(spec)
-    network, meta = read_ann(path)
+    networks, meta = read_ann(path)
     check_bearing(spec, meta, path)
-    names = input_names(network.n_inputs)
+    names = input_names(len(meta.get("input_min", ())))
     if tuple(meta.get("inputs", ())) != names or tuple(meta.get("outputs", ())) != FORCES:
         raise AnnError(
             f"{sidecar_path(path)}: inputs {meta.get('inputs')} / outputs "
             f"{meta.get('outputs')}, expected {names} / {FORCES}"
         )
-    return from_sidecar(network, meta, spec)
+    return from_sidecar(networks, meta, spec)
 
 
 def sidecar_units(n_inputs: int) -> dict[str, Sequence[str]]:
@@ -526,4 +917,5 @@ def sidecar_units(n_inputs: int) -> dict[str, Sequence[str]]:
         "input_units": list(INPUT_UNITS[:n_inputs]),
         "outputs": list(FORCES),
         "output_units": list(FORCE_UNITS),
+        "learnt": list(LEARNT),
     }
