@@ -223,6 +223,15 @@ def test_unbalance_steady_state_equals_the_coupled_harmonic_response(machine, co
         Xt = harmonic_fit(rec.time_s[sel], rec.channel(ch)[sel], W)
         assert abs(Xt) / abs(X[dof]) == pytest.approx(1.0, abs=5e-3), ch
         assert abs(np.degrees(np.angle(Xt / X[dof]))) < 1.0, ch
+    # the kept coordinates (full model: every physical DOF) are the whole steady shape,
+    # mid-spans and overhangs included, not just the recorded stations
+    x = res.physical()
+    assert x.shape == (rec.time_s.size, full.n_dof) and res.coordinates.shape == x.shape
+    lateral = [dofs.index(c, n) for n in range(len(machine.rotor.elements) + 1)
+               for c in ("u", "w")]  # fmt: skip
+    Xt = harmonic_fit(rec.time_s[sel], x[sel][:, lateral], W)
+    peak = np.abs(X[lateral]).max()
+    assert np.abs(Xt - X[lateral]).max() <= 5e-3 * peak
 
 
 def test_rk45_holds_the_harmonic_steady_state_of_the_reduced_model(machine, coupled_linear):
@@ -343,6 +352,77 @@ def test_linearly_implicit_exponential_method_holds_a_stiffening_film(machine, l
     )
 
 
+def _significant_peaks(record, t_start_s):
+    """{(channel, label): (f, amplitude)} of the peaks ≥ 1 % of each channel's largest."""
+    from solver.transient.analysis import analyse_record
+
+    an = analyse_record(record, t_start_s=t_start_s,
+                        channels=["y_collar", "theta_collar", "u_brg3", "w_brg1"])  # fmt: skip
+    out = {}
+    for ch, ls in an.spectra.items():
+        top = max(lb.amplitude for lb in ls.labels)
+        for lb in ls.labels:
+            if lb.amplitude >= 0.01 * top and lb.freq_hz > 1.0:
+                out[ch, lb.label] = (lb.freq_hz, lb.amplitude)
+    return out
+
+
+def _peak_changes(a, b):
+    assert a.keys() == b.keys()
+    return max(max(abs(b[k][1] / a[k][1] - 1), abs(b[k][0] / a[k][0] - 1)) for k in a)
+
+
+def test_spectral_peaks_converge_under_halving_of_step_and_tolerances(machine, cubic_fm):
+    """Issue 11 item 3 on a short nonlinear case: a hardening film driven near the axial
+    resonance (harmonics 2ω, 3ω and intermodulation with the unbalance line). Halving the
+    etd4i step or the rk45 tolerances moves every significant peak (≥ 1 % of its channel's
+    largest) by < 0.5 % in amplitude and frequency, and the two independent integrators
+    agree to the same 0.5 %."""
+    exc = (Unbalance(), AxialSine(1.5e3, 16.0, 0.0))
+    T, t0 = 0.3, 0.05  # a 4 Hz resolution window (start-up transient included: still a
+    # deterministic spectrum whose peaks must converge)
+
+    def peaks(**kw):
+        res = simulate(machine, 0.0, T, force_model=cubic_fm, excitations=exc, **kw)
+        assert res.ok, res.message
+        return _significant_peaks(res.record, t0)
+
+    ref = peaks(max_step_s=1e-4)
+    labels = {lab for _, lab in ref}
+    assert {"axial", "unbalance", "2axial"} <= labels  # a genuinely nonlinear response
+    assert _peak_changes(ref, peaks(max_step_s=5e-5)) < 5e-3
+    rk = peaks(method="rk45", rtol=1e-6, atol_m=1e-10)
+    assert _peak_changes(rk, peaks(method="rk45", rtol=5e-7, atol_m=5e-11)) < 5e-3
+    assert _peak_changes(ref, rk) < 5e-3
+
+
+def test_craig_bampton_with_every_mode_integrates_as_the_full_model(machine, linear_fm):
+    """CB with all 162 fixed-interface modes is an exact change of coordinates: the same
+    run (unbalance + axial sine, linear film) on it and on the full 169-DOF model gives the
+    same record."""
+    from solver.reduction import craig_bampton, default_masters
+
+    op = linear_system(machine.rotor, machine.rotor.speed_rad_s)
+    masters = default_masters(machine)
+    red = craig_bampton(op, masters, op.n_dof - len(masters))
+    exc = (Unbalance(), AxialSine(2e3, 20.0, 0.0))
+    runs = [simulate(machine, 0.0, 0.05, force_model=linear_fm, reduction=r, excitations=exc)
+            for r in ("full", red)]  # fmt: skip
+    assert all(r.ok for r in runs)
+    assert runs[1].problem.static_residual < 1e-9  # no reduction error of the static line
+    a, b = (r.record for r in runs)
+    for ch in ("y_collar", "theta_collar", "psi_collar", "u_brg1", "w_brg3",
+               "u_turbine_unbalance", "fy_thrust"):  # fmt: skip
+        x, y = a.channel(ch), b.channel(ch)
+        dyn = x - x[0]
+        assert np.abs(y - x).max() <= 1e-6 * np.abs(dyn).max(), ch
+    # the CB run's coordinates expand to the full run's physical DOFs (every node)
+    xa, xb = runs[0].physical(), runs[1].physical()
+    assert runs[1].coordinates.shape == (b.time_s.size, red.n_dof)
+    dyn = xa - xa[0]
+    assert np.abs((xb - xb[0]) - dyn).max() <= 1e-6 * np.abs(dyn).max()
+
+
 # ------------------------------------------------------------------ stops, rest, records
 def test_run_into_the_clearance_stops_with_the_domain_message_and_keeps_the_record(
     machine, linear_fm, tmp_path
@@ -402,6 +482,65 @@ def test_interrupt_keeps_the_record_up_to_the_interrupt(machine, linear_fm):
     assert run.solution.status is Status.INTERRUPTED
     assert run.solution.t[-1] == pytest.approx(0.0995, abs=1e-4)
     assert run.solution.t.size == 200  # every 5th step of the 1000 at 1e-4 s
+
+
+@pytest.mark.parametrize("method", ["etd4i", "rk45"])
+def test_cancel_ends_the_run_as_interrupted_and_keeps_the_record(machine, linear_fm, method):
+    """A cancel request set from outside (here by a callable counting its checks, and a
+    threading.Event set from another thread) ends the run at that step: INTERRUPTED,
+    'cancelled', and the samples up to there equal those of the uncancelled run."""
+    import threading
+
+    exc = (Unbalance(), AxialSine(2e3, 16.0, 0.0))
+    full = simulate(machine, 0.0, 0.1, force_model=linear_fm, excitations=exc, method=method)
+    assert full.ok
+    checks = {"n": 0}
+
+    def after_300_steps():
+        checks["n"] += 1
+        return checks["n"] > 300
+
+    res = simulate(machine, 0.0, 0.1, force_model=linear_fm, excitations=exc, method=method,
+                   cancel=after_300_steps)  # fmt: skip
+    assert res.status is Status.INTERRUPTED and "cancelled at t = " in res.message
+    rec = res.record
+    assert rec is not None  # checked before every step try, rejected ones included
+    assert res.counters["steps"] + res.counters["rejected_steps"] == 300
+    # max step 1e-4 s: ≤ 300 steps reach ≤ 0.03 s (etd4i exactly 0.03 s)
+    assert 0.02 < rec.time_s[-1] <= 0.03 + 1e-9
+    n = rec.time_s.size
+    np.testing.assert_allclose(rec.channel("y_collar"), full.record.channel("y_collar")[:n],
+                               rtol=0, atol=1e-12)  # fmt: skip
+    event = threading.Event()
+    event.set()  # set before the start: nothing integrated, status still INTERRUPTED
+    res0 = simulate(machine, 0.0, 0.1, force_model=linear_fm, excitations=exc, method=method,
+                    cancel=event)  # fmt: skip
+    assert res0.status is Status.INTERRUPTED and res0.t_final_s == 0.0
+    with pytest.raises(TypeError, match="is_set"):
+        simulate(machine, 0.0, 0.1, force_model=linear_fm, cancel=3)
+
+
+def test_cancel_from_another_thread_stops_a_long_run(machine, linear_fm):
+    import threading
+
+    event = threading.Event()
+    started = threading.Event()
+
+    def progress(t):
+        started.set()
+
+    out = {}
+    worker = threading.Thread(target=lambda: out.setdefault("res", simulate(
+        machine, 0.0, 1000.0, force_model=linear_fm, excitations=(Unbalance(),),
+        progress=progress, cancel=event)))  # fmt: skip
+    worker.start()
+    assert started.wait(300)  # the integration runs (busy machine: generous)
+    event.set()
+    worker.join(300)
+    assert not worker.is_alive()
+    res = out["res"]
+    assert res.status is Status.INTERRUPTED and 0 < res.t_final_s < 1000.0
+    assert res.record.time_s[-1] == pytest.approx(res.t_final_s, abs=1e-3)
 
 
 # ------------------------------------------------------------------ excitations
@@ -499,6 +638,65 @@ def test_cli_simulate_writes_a_record_that_ssv_spectrum_labels(tmp_path, capsys)
     labels = {ch["name"]: {p["label"] for p in ch["peaks"]} for ch in spec["channels"]}
     assert "unbalance" in labels["u_brg1"]
     assert "axial" in labels["y_collar"]
+
+
+def test_cli_simulate_defaults_to_the_similarity_surrogate_and_plots_the_figure_set(
+    tmp_path, capsys, monkeypatch
+):
+    """The default force model is the fast similarity surrogate (not Reynolds in the loop);
+    --plot writes the figure set of docs/reference_cases.md (here with the linear film)."""
+    from solver.cli.main import build_parser
+
+    args = build_parser().parse_args(["simulate", "--load-kn", "0", "--duration-s", "1"])
+    assert args.force_model == "similarity"
+    out, figs = tmp_path / "run.npz", tmp_path / "figs"
+    rc = main(["simulate", "--load-kn", "0", "--duration-s", "1.1", "--force-model", "linear",
+               "--axial-sine", "2.5@20@0.1", "--out", str(out), "--plot", str(figs),
+               "--json", "--no-progress"])  # fmt: skip
+    assert rc == 0
+    js = json.loads(capsys.readouterr().out)
+    names = {p.rsplit("/", 1)[-1] for p in js["plots"]}
+    assert names == {f"simulate_{n}.png" for n in (
+        "collar", "journals", "orbits", "spectrum_y_collar", "spectrum_u_brg3", "spectrogram")}
+    for p in js["plots"]:
+        assert 5e3 < (tmp_path / "figs" / p.rsplit("/", 1)[-1]).stat().st_size < 400e3
+
+
+def test_record_analysis_reads_tones_and_noise_frf_of_a_synthetic_record():
+    """analyse_record on a record with known content: the steady window opens 1 s after the
+    last excitation start, the flat-top spectrum reads each tone's amplitude (< 0.1 %), the
+    labels name them, and the H1 of a known linear filter of the noise input is recovered."""
+    from scipy.signal import lfilter
+
+    from solver.signals import TimeHistory
+    from solver.transient.analysis import analyse_record
+
+    fs, T = 2000.0, 5.5
+    t = np.arange(int(T * fs) + 1) / fs
+    y = 3e-6 * np.sin(2 * np.pi * 16 * t) + 1e-6 * np.cos(2 * np.pi * 60 * t) \
+        + 2e-7 * np.sin(2 * np.pi * 32 * t)  # fmt: skip
+    meta = {"excitation_hz": {"axial": 16.0, "unbalance": 60.0},
+            "excitations": ["unbalance (model)", "axial sine 1 kN at 16 Hz from 0.5 s"]}
+    rec = TimeHistory.from_channels(t, {"y_collar": y}, {"y_collar": "m"}, meta)
+    an = analyse_record(rec)
+    assert an.t_start_s == pytest.approx(1.5)
+    for label, amp in (("axial", 3e-6), ("unbalance", 1e-6), ("2axial", 2e-7)):
+        f, a = an.peak("y_collar", label)
+        assert a == pytest.approx(amp, rel=1e-3), label
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(t.size) * (t >= 1.0)
+    b, a_ = [0.5, 0.3], [1.0, -0.2]  # y = H(z) x, H known
+    yn = lfilter(b, a_, x) * 1e-9
+    meta = {"excitations": ["axial noise 5 kN RMS, 5-120 Hz, from 1 s, seed 0"]}
+    rec = TimeHistory.from_channels(t, {"f_axial": x, "y_collar": yn},
+                                    {"f_axial": "N", "y_collar": "m"}, meta)  # fmt: skip
+    an = analyse_record(rec)
+    assert an.frf_input == "f_axial" and an.spectra == {}
+    z = np.exp(-2j * np.pi * an.frf.freq_hz / fs)
+    H = 1e-9 * (b[0] + b[1] * z) / (a_[0] + a_[1] * z)
+    sel = (an.frf.freq_hz > 5) & (an.frf.freq_hz < 120)
+    k = an.frf_outputs.index("y_collar")
+    assert np.abs(an.frf.h[k, sel] / H[sel] - 1).max() < 0.02
 
 
 def test_cli_simulate_option_errors(tmp_path, capsys):

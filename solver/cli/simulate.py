@@ -30,6 +30,7 @@ from solver.model.rotor import RPM
 
 # solver.transient.METHODS plus auto (kept literal: building the parser imports no solver)
 METHOD_NAMES = ("auto", "rk45", "etd1", "etd2", "etd4", "etd2i", "etd4i")
+DEFAULT_FORCE_MODEL = "similarity"  # fast at every speed; reynolds in the loop is ~1000x slower
 BAR_FORMAT = "{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]"
 
 
@@ -105,6 +106,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "start, else required")  # fmt: skip
     p.add_argument("--duration-s", type=float, required=True, help="simulated time, s")
     add_force_model_arg(p)
+    for action in p._actions:  # the shared option, with this command's default
+        if action.dest == "force_model":
+            action.default = DEFAULT_FORCE_MODEL
+            action.help = ("thrust-film force model (default similarity: a fast surrogate that "
+                           "covers every speed and load; reynolds puts the Reynolds solver "
+                           "itself in the loop, ~10 ms per step)")  # fmt: skip
     p.add_argument("--reduction", default="cb:40",
                    help="operator: cb:N (Craig-Bampton, N fixed-interface modes) or full "
                    "(default cb:40)")  # fmt: skip
@@ -136,7 +143,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_simulate)
 
 
-def _excitations(args) -> list:
+def excitations_of(args) -> list:
+    """The excitations of parsed ``ssv simulate`` options, in this order: the model's
+    unbalances (``--unbalance``), the axial sine, the axial noise (seed ``--noise-seed``),
+    each radial noise (seeds ``--noise-seed`` + 1, + 2, …), the load ramp."""
     from dataclasses import replace
 
     from solver.transient import Unbalance
@@ -155,21 +165,30 @@ def _excitations(args) -> list:
     return exc
 
 
-def cmd_simulate(args) -> int:
-    from solver.coupled import load_machine
-    from solver.forces import make_force_model
-    from solver.signals.records import write_time_history
-    from solver.transient import force_model_options, simulate
+def simulate_arguments(args: argparse.Namespace, machine) -> dict:
+    """The keyword arguments of :func:`solver.transient.simulate` (all but ``progress`` and
+    ``cancel``) from parsed ``ssv simulate`` options on a loaded ``machine`` — the one
+    translation used by ``ssv simulate`` and by every case of ``ssv study``
+    (:mod:`solver.study.run`), so that a study row and its command line give the same run.
 
-    if args.duration_s <= 0:
-        raise ValueError("--duration-s must be positive")
+    The static load is ``--load-kn`` or else the load ramp's start; the speed the model's or
+    ``--speed-rpm``; the force model :func:`solver.cli.common.force_model_from_args`, or,
+    with ``--no-thrust-damping``, :func:`solver.forces.make_force_model` with the options of
+    :func:`solver.transient.force_model_options` (linearized at ``--linear-load-kn`` or the
+    static load); the excitations :func:`excitations_of`; metadata ``thrust_damping``.
+    Raises ``ValueError`` naming the option for a non-positive ``--duration-s`` or a missing
+    load."""
+    from solver.forces import make_force_model
+    from solver.transient import force_model_options
+
+    if not args.duration_s > 0:
+        raise ValueError(f"--duration-s must be positive, got {args.duration_s!r}")
     if args.load_kn is None:
         if args.load_ramp is None:
             raise ValueError("--load-kn is required (or --load-ramp, which starts at its F0)")
         load_n = args.load_ramp.from_n
     else:
         load_n = args.load_kn * 1e3
-    machine = load_machine(model_path(args), collar_node=args.collar_node)
     speed = machine.rotor.speed_rad_s if args.speed_rpm is None else args.speed_rpm * RPM
     options = force_model_options(args.force_model, damping=not args.no_thrust_damping)
     if options:
@@ -178,6 +197,22 @@ def cmd_simulate(args) -> int:
                               load_n=lin_load, **options)  # fmt: skip
     else:
         fm = force_model_from_args(args, machine.thrust, speed, load_n)
+    return {
+        "machine": machine, "load_n": load_n, "duration_s": args.duration_s,
+        "force_model": fm, "reduction": args.reduction, "excitations": excitations_of(args),
+        "method": args.method, "max_step_s": args.max_step_s, "rtol": args.rtol,
+        "output_hz": args.output_hz, "speed_rad_s": speed,
+        "metadata": {"thrust_damping": not args.no_thrust_damping},
+    }  # fmt: skip
+
+
+def cmd_simulate(args) -> int:
+    from solver.coupled import load_machine
+    from solver.signals.records import write_time_history
+    from solver.transient import simulate
+
+    machine = load_machine(model_path(args), collar_node=args.collar_node)
+    kwargs = simulate_arguments(args, machine)
     bar = None
     progress = None
     if not args.no_progress:
@@ -191,12 +226,7 @@ def cmd_simulate(args) -> int:
             bar.refresh()
 
     try:
-        res = simulate(
-            machine, load_n, args.duration_s, force_model=fm, reduction=args.reduction,
-            excitations=_excitations(args), method=args.method, max_step_s=args.max_step_s,
-            rtol=args.rtol, output_hz=args.output_hz, speed_rad_s=speed, progress=progress,
-            metadata={"thrust_damping": not args.no_thrust_damping},
-        )  # fmt: skip
+        res = simulate(**kwargs, progress=progress)
     finally:
         if bar is not None:
             bar.close()
@@ -239,32 +269,10 @@ def cmd_simulate(args) -> int:
 
 
 def _plot(record, out_dir: Path) -> list[Path]:
-    """Collar coordinates, film forces and journal displacements versus time."""
-    import matplotlib
+    """The run's figure set (:func:`solver.plots.transient.plot_simulation`): collar and film
+    traces, journal traces, orbits, labelled spectra over the steady window, a spectrogram,
+    and for noise runs the H1 FRF — the figures of docs/reference_cases.md."""
+    from solver.plots.transient import plot_simulation
+    from solver.transient.analysis import analyse_record
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    groups = {
-        "collar": ["y_collar", "theta_collar", "psi_collar"],
-        "thrust_forces": ["fy_thrust", "mx_thrust", "mz_thrust", "min_film"],
-        "journals": [n for n in record.channel_names if n[:2] in ("u_", "w_")],
-    }
-    out = []
-    for name, chans in groups.items():
-        chans = [c for c in chans if c in record.channel_names]
-        if not chans:
-            continue
-        fig, axes = plt.subplots(len(chans), 1, figsize=(9, 1.8 * len(chans) + 0.8),
-                                 sharex=True, squeeze=False)  # fmt: skip
-        for ax, ch in zip(axes[:, 0], chans, strict=True):
-            ax.plot(record.time_s, record.channel(ch), lw=0.7)
-            ax.set_ylabel(f"{ch} [{record.units[record.index(ch)]}]", fontsize=8)
-            ax.grid(alpha=0.3)
-        axes[-1, 0].set_xlabel("time [s]")
-        fig.tight_layout()
-        path = out_dir / f"simulate_{name}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        out.append(path)
-    return out
+    return plot_simulation(record, analyse_record(record), out_dir)

@@ -2,7 +2,11 @@
 
 - :func:`simulate` -> :class:`SimulationResult` (record in the ``ssv-time-history`` format,
   status, message, work counters): the one entry point; :func:`machine_problem` and
-  :func:`integrate` are its two halves (problem of the machine; any problem, any start)
+  :func:`integrate` are its two halves (problem of the machine; any problem, any start);
+  ``cancel=`` (a ``threading.Event`` or a callable) stops a run from another thread, as
+  Ctrl-C does (:func:`cancel_check`)
+- :func:`analyse_record` (:mod:`.analysis`): a record's labelled spectra, spectrogram and
+  noise H1 — what ``ssv simulate --plot`` draws (:mod:`solver.plots.transient`)
 - excitations: :class:`Unbalance`, :class:`AxialSine`, :class:`Noise`, :class:`LoadRamp`
 - :func:`transient_problem` -> :class:`TransientProblem` (state space of any operator)
 - integrators as data: :data:`DOPRI5` (:class:`ButcherTableau`), :data:`ETD1`,
@@ -14,6 +18,7 @@ The flow: RotorOperator → [Craig–Bampton] → TransientProblem → integrato
 Method notes and measured costs: ``docs/simulation.md``.
 """
 
+from solver.transient.analysis import RecordAnalysis, analyse_record
 from solver.transient.excitations import AxialSine, Load, LoadRamp, Noise, Unbalance
 from solver.transient.integrators import (
     DOPRI5,
@@ -27,6 +32,7 @@ from solver.transient.integrators import (
     ExponentialAdams,
     Solution,
     StopIntegration,
+    cancel_check,
     exponential_setup,
     solve_exponential,
     solve_rk,
@@ -59,11 +65,14 @@ __all__ = [
     "Load",
     "LoadRamp",
     "Noise",
+    "RecordAnalysis",
     "SimulationResult",
     "Solution",
     "StopIntegration",
     "TransientProblem",
     "Unbalance",
+    "analyse_record",
+    "cancel_check",
     "exponential_setup",
     "force_model_options",
     "integrate",

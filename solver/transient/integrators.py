@@ -211,6 +211,33 @@ def _rms(v: np.ndarray) -> float:
     return float(np.sqrt(np.mean(v * v))) if v.size else 0.0
 
 
+Cancel = Callable[[], bool] | object
+"""A cancellation request: an object with ``is_set()`` (e.g. :class:`threading.Event`) or a
+zero-argument callable returning True to stop."""
+
+
+def cancel_check(cancel: Cancel | None) -> Callable[[], bool] | None:
+    """The zero-argument predicate of a cancellation request (None: never cancelled).
+
+    ``cancel`` is an object with ``is_set()`` (:class:`threading.Event`,
+    :class:`multiprocessing.Event`) or a callable returning a bool. The kernels call it once
+    per step (cheap next to a force evaluation); when it returns True the run ends with
+    :attr:`Status.INTERRUPTED` and its samples up to that time, exactly as Ctrl-C does."""
+    if cancel is None:
+        return None
+    is_set = getattr(cancel, "is_set", None)
+    if callable(is_set):
+        return is_set
+    if callable(cancel):
+        return cancel
+    raise TypeError(f"cancel must have is_set() (e.g. threading.Event) or be a zero-argument "
+                    f"callable returning bool, got {type(cancel).__name__}")  # fmt: skip
+
+
+class Cancelled(Exception):
+    """Internal: a cancellation request was seen (handled like KeyboardInterrupt)."""
+
+
 def solve_rk(
     fun: Callable[[float, np.ndarray], np.ndarray],
     x0: np.ndarray,
@@ -224,6 +251,7 @@ def solve_rk(
     fixed_step: float | None = None,
     observe: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
+    cancel: Cancel | None = None,
 ) -> Solution:
     """Integrate ``ẋ = fun(t, x)`` from ``t_eval[0]`` to ``t_eval[-1]``; samples at ``t_eval``
     by the continuous extension.
@@ -234,8 +262,11 @@ def solve_rk(
     never above ``max_step``. ``fixed_step``: no error control (convergence tests). A
     :class:`StopIntegration` from ``fun`` rejects the step (×``STAGE_FAILURE_FACTOR``) until
     the step is below ``MIN_STEP_S``, then stops with its status and message.
+    ``progress(t)`` every 200 steps; ``cancel`` (:func:`cancel_check`) checked every step:
+    set, the run ends as with Ctrl-C (:attr:`Status.INTERRUPTED`, samples kept).
     """
     tb = tableau
+    cancelled = cancel_check(cancel)
     t_eval = np.asarray(t_eval, float)
     x = np.array(x0, float)
     n = x.size
@@ -268,6 +299,8 @@ def solve_rk(
             h = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
         h = min(h, max_step, t_end - t)
         while t < t_end:
+            if cancelled is not None and cancelled():
+                raise Cancelled
             h = min(h, t_end - t)
             if t_end - (t + h) < 1e-12 * max(1.0, abs(t_end)):
                 h = t_end - t
@@ -312,6 +345,8 @@ def solve_rk(
                 progress(t)
     except KeyboardInterrupt:
         status, message = Status.INTERRUPTED, f"interrupted by the user at t = {t:.6g} s"
+    except Cancelled:
+        status, message = Status.INTERRUPTED, f"cancelled at t = {t:.6g} s"
     except StopIntegration as stop:  # the initial state itself
         status, message, stop_state = stop.status, stop.message, stop.state
     work.wall_s = time.perf_counter() - clock
@@ -407,6 +442,25 @@ def extrapolation_weights(nodes, at: float = 1.0) -> np.ndarray:
 CHUNK = 2048  # steps whose known-input drive is computed in one matrix product
 
 
+def inverse_small(A: np.ndarray) -> np.ndarray:
+    """Inverse of the r x r Newton matrix ``I − D P`` (r = 3: the adjugate over the
+    determinant in plain floats, ~10x cheaper per call than LAPACK's overhead; else
+    :func:`numpy.linalg.inv`). A singular matrix raises :class:`numpy.linalg.LinAlgError`."""
+    if A.shape != (3, 3):
+        return np.linalg.inv(A)
+    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
+    co = (e * i - f * h, f * g - d * i, d * h - e * g)
+    det = a * co[0] + b * co[1] + c * co[2]
+    if det == 0.0 or not math.isfinite(det):
+        raise np.linalg.LinAlgError("singular Newton matrix I - D P")
+    k = 1.0 / det
+    return np.array([
+        [co[0] * k, (c * h - b * i) * k, (b * f - c * e) * k],
+        [co[1] * k, (a * i - c * g) * k, (c * d - a * f) * k],
+        [co[2] * k, (b * g - a * h) * k, (a * e - b * d) * k],
+    ])  # fmt: skip
+
+
 def solve_exponential(
     setup: ExponentialSetup,
     nonlinear: Callable[[np.ndarray, bool], tuple[np.ndarray, np.ndarray | None, np.ndarray]],
@@ -420,19 +474,23 @@ def solve_exponential(
     n_info: int = 0,
     jacobian_every: int = 1,
     progress: Callable[[float], None] | None = None,
+    cancel: Cancel | None = None,
 ) -> Solution:
     """Run ``n_steps`` steps of ``x_{n+1} = E x_n + Σ_j G_j N(t_n + θ_j h) + Σ_j Gs_j s(t_n +
     θ'_j h)``.
 
-    ``nonlinear(c, jacobian) -> (N (r,), D (r, c.size) or None, info (n_info,))`` with
-    ``c = Cn @ x``; D = ∂N/∂c is asked for (``jacobian`` True) by implicit methods every
-    ``jacobian_every`` steps (0: never, D = 0) and reused in between. It may raise
+    ``nonlinear(c, jacobian) -> (N (r,), D (r, c.size) or None, info (n_info,) or a
+    float)`` with ``c = Cn @ x``; D = ∂N/∂c is asked for (``jacobian`` True) by implicit
+    methods every ``jacobian_every`` steps (0: never, D = 0) and reused in between. It may raise
     :class:`StopIntegration` (the samples before that state are kept). ``signals(t (k,)) ->
     (m, k)`` the known inputs, evaluated in chunks. Before t = 0 the system is at rest
     (N = 0). Samples every ``stride`` steps, the first at t = 0: ``observe @ x`` and
     ``extra = [N, info]`` of that state (N is the value the step used: evaluated there by
-    explicit methods, the Newton-corrected one by implicit methods).
+    explicit methods, the Newton-corrected one by implicit methods). ``progress(t)`` every
+    500 steps; ``cancel`` (:func:`cancel_check`) checked every step: set, the run ends as
+    with Ctrl-C (:attr:`Status.INTERRUPTED`, samples kept).
     """
+    cancelled = cancel_check(cancel)
     h, E, Gs = setup.h, setup.E, setup.Gs
     meth = setup.method
     nodes_s = np.asarray(meth.input_nodes)
@@ -463,6 +521,11 @@ def solve_exponential(
         D = np.zeros((r, Cn.shape[0]))
         I_r = np.eye(r)
         Kinv = I_r.copy()  # (I − D P)⁻¹, refreshed with D
+        # one product per step gives the explicit part of x_{n+1}, its collar state ĉ and the
+        # predictor's increment PW·history: rows [EG; Cn EG; 0 | PW] against z
+        nc = Cn.shape[0]
+        ER = np.vstack([EG, Cn @ EG, np.hstack([np.zeros((nc, N_state)), PW])])
+        i_c, i_d = N_state, N_state + nc
     z = np.zeros(N_state + r * k_hist)
     z[:N_state] = x0
     x = z[:N_state]  # a view: x is always the current state
@@ -492,6 +555,8 @@ def solve_exponential(
                 i_out += 1
             if n == n_steps:
                 break
+            if cancelled is not None and cancelled():
+                raise Cancelled
             if has_input and (DT is None or n - chunk0 >= DT.shape[0]):
                 chunk0 = n
                 m_len = min(CHUNK, n_steps - n)
@@ -499,25 +564,31 @@ def solve_exponential(
                 # s at t_n + θ_j h for every step of the chunk: (k_s, m, m_len), node-major
                 S = np.stack([signals((steps + th) * h) for th in nodes_s], axis=0)
                 DT = np.ascontiguousarray((Gs @ S.reshape(-1, m_len)).T)
+                if implicit:  # the drive of [x; ĉ; PW·history]: (chunk, N + 2·nc)
+                    DT = np.ascontiguousarray(
+                        np.hstack([DT, DT @ Cn.T, np.zeros((m_len, nc))]))  # fmt: skip
             if r:
                 hist[r:] = hist[:-r]
                 hist[:r] = u  # N_n
-            x_new = EG @ z
-            if has_input:
-                x_new += DT[n - chunk0]
             if implicit:
-                c_hat = Cn @ x_new
-                c_p = c_hat + PW @ hist
+                w = ER @ z
+                if has_input:
+                    w += DT[n - chunk0]
+                dc = w[i_d:]  # predicted − explicit collar state: P·N_extrapolated
+                c_p = w[i_c:i_d] + dc  # ĉ + P N_extrapolated
                 want = jacobian_every > 0 and (n + 1) % jacobian_every == 0
                 N_p, D_new, info = nonlinear(c_p, want)
                 if D_new is not None:
                     D = D_new
-                    Kinv = np.linalg.inv(I_r - D @ P)
-                # one Newton step for N = N(ĉ + P N), linearized about the prediction
-                u = Kinv @ (N_p + D @ (c_hat - c_p))
-                x_new += G1 @ u
-                x[:] = x_new
+                    Kinv = inverse_small(I_r - D @ P)
+                # one Newton step for N = N(ĉ + P N), linearized about the prediction:
+                # N ≈ N_p + D (ĉ + P N − c_p), ĉ − c_p = −dc  ⇒  N = (I − D P)⁻¹ (N_p − D dc)
+                u = Kinv @ (N_p - D @ dc)
+                np.add(w[:i_c], G1 @ u, out=x)
             else:
+                x_new = EG @ z
+                if has_input:
+                    x_new += DT[n - chunk0]
                 x[:] = x_new
                 if r:
                     u, _, info = nonlinear(Cn @ x, False)
@@ -528,6 +599,8 @@ def solve_exponential(
                 progress(n * h)
     except KeyboardInterrupt:
         status, message = Status.INTERRUPTED, f"interrupted by the user at t = {n * h:.6g} s"
+    except Cancelled:
+        status, message = Status.INTERRUPTED, f"cancelled at t = {n * h:.6g} s"
     except StopIntegration as stop:
         status, message, stop_state = stop.status, stop.message, stop.state
     work.wall_s = time.perf_counter() - clock

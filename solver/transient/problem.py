@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from solver.fe.assembly import RotorOperator
-from solver.forces.base import STATUS_CODES, ForceModel, fd_jacobian
+from solver.forces.base import OK, STATUS_CODES, ForceModel, fd_jacobian
 from solver.transient.excitations import Load, merge_loads
 from solver.transient.integrators import StopIntegration
 
@@ -171,9 +171,13 @@ class FilmForces:
         fb = self.model.evaluate(states, self.speed, jacobian=jacobian)
         self.wall_s += time.perf_counter() - clock
         self.calls += 1
-        self.evaluations += int(fb.counters.get("evaluations", len(fb)))
-        self.reynolds_solves += int(fb.counters.get("reynolds_solves", 0))
-        if not fb.ok.all():
+        counters = fb.counters
+        if counters:
+            self.evaluations += int(counters.get("evaluations", len(fb)))
+            self.reynolds_solves += int(counters.get("reynolds_solves", 0))
+        else:
+            self.evaluations += len(fb)
+        if (fb.codes != OK).any():
             i = fb.first_failure()
             st = np.atleast_2d(states)[i]
             raise StopIntegration(fb.status[i], fb.messages[i], st)

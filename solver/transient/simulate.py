@@ -35,8 +35,10 @@ from solver.transient.excitations import (
 from solver.transient.integrators import (
     METHODS,
     ButcherTableau,
+    Cancel,
     Solution,
     StopIntegration,
+    cancel_check,
     exponential_setup,
     solve_exponential,
     solve_rk,
@@ -60,7 +62,16 @@ FORCE_UNITS = {"fy_thrust": "N", "mx_thrust": "N*m", "mz_thrust": "N*m"}
 class SimulationResult:
     """A time integration: ``record`` (None only if it stopped before its second sample),
     ``outcome`` (status, message, counters), the initial ``equilibrium``, the ``problem``,
-    the time ``t_final_s`` reached and the deviation state there ``x_final`` (2n,)."""
+    the time ``t_final_s`` reached and the deviation state there ``x_final`` (2n,).
+
+    ``coordinates`` (n_samples, n): the operator's coordinates q at the record's samples,
+    absolute (the static ``problem.q0`` plus the deviation) — physical DOFs for ``full``,
+    reduced (interface DOFs and modal amplitudes) for Craig–Bampton. The record keeps only
+    the collar and station channels; :meth:`physical` expands these to every physical DOF
+    (``operator.expand``: the exact deflected shape the integrator computed, which the
+    record's channels are rows of). Not a record channel: the ``ssv-time-history`` format
+    holds named physical channels, not operator coordinates. Size n × n_samples floats
+    (full model, 169 DOF at 2000 Hz for 5.5 s: ~15 MB). None without a record."""
 
     record: TimeHistory | None
     outcome: Outcome
@@ -68,6 +79,14 @@ class SimulationResult:
     problem: TransientProblem = field(repr=False)
     t_final_s: float = 0.0
     x_final: np.ndarray | None = field(default=None, repr=False)
+    coordinates: np.ndarray | None = field(default=None, repr=False)
+
+    def physical(self) -> np.ndarray | None:
+        """Every physical DOF at the record's samples (n_samples, n_physical), absolute:
+        ``operator.expand(coordinates)`` (None without coordinates)."""
+        if self.coordinates is None:
+            return None
+        return np.asarray(self.problem.operator.expand(self.coordinates))
 
     @property
     def status(self) -> Status:
@@ -263,6 +282,7 @@ def integrate(
     observe: np.ndarray | None = None,
     x0: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
+    cancel: Cancel | None = None,
 ) -> Run:
     """Integrate a :class:`TransientProblem` from the deviation state ``x0`` (2n,; default
     0: at rest) for ``duration_s``, samples of ``observe @ x`` at ``output_hz``.
@@ -272,7 +292,11 @@ def integrate(
     step ``h = 1/(output_hz · ceil(1/(output_hz · max_step_s)))``, the film Jacobian at s0
     (the model's own, else central differences) for the split, forces recorded per step
     (implicit methods: the film Jacobian every :data:`JACOBIAN_EVERY_ANALYTIC` steps for
-    models with an analytic one, else every :data:`JACOBIAN_EVERY` steps)."""
+    models with an analytic one, else every :data:`JACOBIAN_EVERY` steps). ``cancel``: an
+    object with ``is_set()`` (``threading.Event``) or a zero-argument callable returning
+    bool, checked every step; when set the run ends with :attr:`Status.INTERRUPTED` and the
+    samples up to that time, as Ctrl-C."""
+    cancel_check(cancel)  # refuse a wrong type before any work
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
     scheme = METHODS[method]
@@ -291,7 +315,7 @@ def integrate(
         sol = solve_rk(
             rhs_function(problem, film), x0, t_eval, tableau=scheme, rtol=rtol, atol=atol,
             max_step=max_step_s, first_step=min(max_step_s, dt_out), observe=O,
-            progress=progress,
+            progress=progress, cancel=cancel,
         )  # fmt: skip
         sol, c = _split(sol, nc)
         keep = sol.t.size
@@ -338,13 +362,12 @@ def integrate(
         def nonlinear(c, jacobian):
             state = s0 + c
             fb = film(state, jacobian=jacobian)
-            F = fb.forces[0]
-            mf = np.nan if fb.min_film_m is None else fb.min_film_m[0]
+            mf = fb.min_film_m
             D = None
             if jacobian:
                 Jm = fb.jacobian[0] if fb.jacobian is not None else film.fd(state, steps_fd)
                 D = Jm - J
-            return F - F0 - J @ c, D, np.array([mf])
+            return fb.forces[0] - F0 - J @ c, D, (np.nan if mf is None else mf[0])
 
         n_info = 1
     else:
@@ -363,6 +386,7 @@ def integrate(
     sol = solve_exponential(
         setup, nonlinear, signals, x0, n_steps, Cn=problem.Cc, stride=stride,
         observe=O, n_info=n_info, jacobian_every=jac_every, progress=progress,
+        cancel=cancel,
     )  # fmt: skip
     sol, c = _split(sol, nc)
     keep = sol.t.size
@@ -392,6 +416,7 @@ def simulate(
     speed_rad_s: float | None = None,
     static_correction: bool = True,
     progress: Callable[[float], None] | None = None,
+    cancel: Cancel | None = None,
     metadata: dict | None = None,
 ) -> SimulationResult:
     """Integrate the machine at a static axial load ``load_n`` (N) for ``duration_s`` (s).
@@ -403,7 +428,14 @@ def simulate(
     fixed step ``≤ max_step_s`` dividing the output interval). Output resampled at
     ``output_hz``. ``progress(t_s)`` is called as simulated time advances; ``metadata``
     extra JSON keys for the record (e.g. ``{"thrust_damping": False}``).
+
+    ``cancel`` stops a run from another thread (the explorer's Cancel button): an object with
+    ``is_set()`` such as :class:`threading.Event`, or a zero-argument callable returning
+    True to stop. It is checked before every integrator step (the first one included); once
+    set the run ends with :attr:`Status.INTERRUPTED`, message
+    ``cancelled at t = … s``, and the record up to that time — exactly as Ctrl-C does.
     """
+    cancelled = cancel_check(cancel)
     clock = time.perf_counter()
     rotor = machine.rotor
     speed = rotor.speed_rad_s if speed_rad_s is None else float(speed_rad_s)
@@ -427,18 +459,22 @@ def simulate(
     stations = output_stations(machine)
     st_idx = [i for _, node in stations for i in dofs.lateral(node)]
     R_st = op.rows(st_idx)
-    O = np.hstack([R_st, np.zeros_like(R_st)])
+    n_st, n = R_st.shape
+    # observed: the stations' (u, w), then every coordinate (SimulationResult.coordinates)
+    O = np.hstack([np.vstack([R_st, np.eye(n)]), np.zeros((n_st + n, n))])
     offset = R_st @ q0
     setup_s = time.perf_counter() - clock
     run = integrate(
         problem, duration_s, method=name, max_step_s=max_step_s, rtol=rtol,
         atol=_atol(op, atol_m), output_hz=output_hz, observe=O, progress=progress,
+        cancel=cancelled,
     )  # fmt: skip
     sol, keep, forces, min_film, film = run.solution, run.keep, run.forces, run.min_film, run.film
     extra_evals = run.extra_evaluations
     step_s = run.step_s
     t = sol.t[:keep]
-    y = np.hstack([run.collar[:keep, :3], sol.y[:keep] + offset[None, :]])
+    y = np.hstack([run.collar[:keep, :3], sol.y[:keep, :n_st] + offset[None, :]])
+    coords = q0[None, :] + sol.y[:keep, n_st:]
     status, message = sol.status, sol.message
     if status is not Status.OK and status is not Status.INTERRUPTED:
         message = (f"stopped at t = {sol.t_final:.6g} s: {force_model.name}: {message}"
@@ -468,7 +504,8 @@ def simulate(
         "static_residual": problem.static_residual,
     }
     return SimulationResult(record, Outcome(status, message, counters), eq, problem,
-                            float(sol.t_final), sol.x_final)  # fmt: skip
+                            float(sol.t_final), sol.x_final,
+                            coords if record is not None else None)  # fmt: skip
 
 
 def _record(
