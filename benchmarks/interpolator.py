@@ -123,8 +123,10 @@ def print_accuracy(spec, model, n: int, seed: int, workers: int) -> None:
 
 def print_statics(spec, model, mass: float) -> None:
     loads = np.linspace(-200e3, 50e3, 11)
-    print("\nS-curve and axial frequency (interpolator, damping state, vs Reynolds; last "
-          "column: the frequency with the load-path C(y))")
+    print(
+        "\nS-curve and axial frequency (interpolator, damping state, vs Reynolds; last "
+        "column: the frequency with the load-path C(y))"
+    )
     lp = model.with_damping("load-path")
     print(f"{'tilt rad':>8s} {'F_s kN':>7s} | {'y_R µm':>8s} {'y_I µm':>8s} {'Δy µm':>7s} | "
           f"{'f_R Hz':>7s} {'f_I Hz':>7s} {'Δf %':>6s} | {'load-path Δf %':>14s}")  # fmt: skip

@@ -376,11 +376,17 @@ def main() -> None:
                     choices=("interpolator", "similarity"),
                     help="model of case (c); similarity's undamped twin is its static part "
                     "F(y, θ, ψ, 0, 0, 0)")  # fmt: skip
-    ap.add_argument("--cases", default="a,b,c,d,e",
-                    help="letters (a..e) or case keys (b_ann, c_undamped, dm200, ...)")
+    ap.add_argument(
+        "--cases",
+        default="a,b,c,d,e",
+        help="letters (a..e) or case keys (b_ann, c_undamped, dm200, ...)",
+    )
     ap.add_argument("--no-convergence", action="store_true")
-    ap.add_argument("--rk45", action="store_true",
-                    help="case (a) also with rk45 at rtol/atol and at half of both")
+    ap.add_argument(
+        "--rk45",
+        action="store_true",
+        help="case (a) also with rk45 at rtol/atol and at half of both",
+    )
     ap.add_argument("--figures", type=Path, default=ROOT / "docs" / "figures")
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "reference_cases.md")
     args = ap.parse_args()
@@ -407,8 +413,12 @@ def main() -> None:
     print("\n" + text)
     if args.doc.exists():
         doc = args.doc.read_text()
-        new, n = re.subn(r"<!-- tables -->.*<!-- /tables -->",
-                         lambda m: f"<!-- tables -->\n{text}<!-- /tables -->", doc, flags=re.S)
+        new, n = re.subn(
+            r"<!-- tables -->.*<!-- /tables -->",
+            lambda m: f"<!-- tables -->\n{text}<!-- /tables -->",
+            doc,
+            flags=re.S,
+        )
         if n:
             args.doc.write_text(new)
             print(f"updated {args.doc}")

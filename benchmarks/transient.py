@@ -87,8 +87,12 @@ def main() -> None:
     ap.add_argument("--models", default="similarity,interpolator,ann")
     ap.add_argument("--full", action=argparse.BooleanOptionalAction, default=True,
                     help="the full-model (169 DOF) similarity run")  # fmt: skip
-    ap.add_argument("--reynolds-s", type=float, default=0.2,
-                    help="simulated seconds of the Reynolds-in-the-loop segment (0: skip)")
+    ap.add_argument(
+        "--reynolds-s",
+        type=float,
+        default=0.2,
+        help="simulated seconds of the Reynolds-in-the-loop segment (0: skip)",
+    )
     ap.add_argument("--rk45", action="store_true", help="also rk45 on CB-40 and the full model")
     args = ap.parse_args()
     rep = 1 if args.quick else args.repeat
@@ -138,8 +142,10 @@ def main() -> None:
         T = float(args.reynolds_s)
         wall, r, total = _run(machine, fm, T, "cb:40", "etd4i", case_a, 1)
         _line(f"CB-40 reynolds {T:g} s -> x{5.5 / T:.1f}", wall, r, 1800.0, total, 5.5 / T)
-        print(f"(the {T:g} s segment extrapolated linearly to 5.5 s: the cost per step of the "
-              "Reynolds model does not depend on the excitation's phase)")
+        print(
+            f"(the {T:g} s segment extrapolated linearly to 5.5 s: the cost per step of the "
+            "Reynolds model does not depend on the excitation's phase)"
+        )
 
 
 if __name__ == "__main__":

@@ -656,8 +656,17 @@ def test_cli_simulate_defaults_to_the_similarity_surrogate_and_plots_the_figure_
     assert rc == 0
     js = json.loads(capsys.readouterr().out)
     names = {p.rsplit("/", 1)[-1] for p in js["plots"]}
-    assert names == {f"simulate_{n}.png" for n in (
-        "collar", "journals", "orbits", "spectrum_y_collar", "spectrum_u_brg3", "spectrogram")}
+    assert names == {
+        f"simulate_{n}.png"
+        for n in (
+            "collar",
+            "journals",
+            "orbits",
+            "spectrum_y_collar",
+            "spectrum_u_brg3",
+            "spectrogram",
+        )
+    }
     for p in js["plots"]:
         assert 5e3 < (tmp_path / "figs" / p.rsplit("/", 1)[-1]).stat().st_size < 400e3
 
@@ -675,8 +684,10 @@ def test_record_analysis_reads_tones_and_noise_frf_of_a_synthetic_record():
     t = np.arange(int(T * fs) + 1) / fs
     y = 3e-6 * np.sin(2 * np.pi * 16 * t) + 1e-6 * np.cos(2 * np.pi * 60 * t) \
         + 2e-7 * np.sin(2 * np.pi * 32 * t)  # fmt: skip
-    meta = {"excitation_hz": {"axial": 16.0, "unbalance": 60.0},
-            "excitations": ["unbalance (model)", "axial sine 1 kN at 16 Hz from 0.5 s"]}
+    meta = {
+        "excitation_hz": {"axial": 16.0, "unbalance": 60.0},
+        "excitations": ["unbalance (model)", "axial sine 1 kN at 16 Hz from 0.5 s"],
+    }
     rec = TimeHistory.from_channels(t, {"y_collar": y}, {"y_collar": "m"}, meta)
     an = analyse_record(rec)
     assert an.t_start_s == pytest.approx(1.5)

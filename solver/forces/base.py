@@ -145,11 +145,15 @@ class BarrelDomain:
         speed_msg = ""
         lo, hi = self.speed_min_rad_s, self.speed_max_rad_s
         if lo is not None and speed_rad_s < lo * (1 - SPEED_RTOL):
-            speed_msg = (f"speed {speed_rad_s:.6f} rad/s ({speed_rad_s * 30 / math.pi:.4f} rpm) "
-                         f"below the domain's {lo:.6f} rad/s (tolerance {SPEED_RTOL:g})")
+            speed_msg = (
+                f"speed {speed_rad_s:.6f} rad/s ({speed_rad_s * 30 / math.pi:.4f} rpm) "
+                f"below the domain's {lo:.6f} rad/s (tolerance {SPEED_RTOL:g})"
+            )
         if hi is not None and speed_rad_s > hi * (1 + SPEED_RTOL):
-            speed_msg = (f"speed {speed_rad_s:.6f} rad/s ({speed_rad_s * 30 / math.pi:.4f} rpm) "
-                         f"above the domain's {hi:.6f} rad/s (tolerance {SPEED_RTOL:g})")
+            speed_msg = (
+                f"speed {speed_rad_s:.6f} rad/s ({speed_rad_s * 30 / math.pi:.4f} rpm) "
+                f"above the domain's {hi:.6f} rad/s (tolerance {SPEED_RTOL:g})"
+            )
         edge = self.edge_film_m(q)
         tests = (
             (np.abs(q[:, 0]) > self.y_max_m * (1 + BOUND_RTOL),
