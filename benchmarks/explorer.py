@@ -17,9 +17,14 @@ Prints a table of medians over ``--repeats`` measurements:
   (browser render frames at which the applied shaft pose changed) and the browser's own
   render rate (software WebGL here: the client, not the server, limits what is seen);
 - load slider: from a key press in the browser to the server holding the value, to the
-  page showing the busy state ("computing …"), to the server having applied the recomputed
-  coupled point (debounce + computation), and to the browser showing the new point's status
-  line (the new modes are on the page).
+  page showing the busy state ("computing …"), to the server having applied the surrogate's
+  preview of the new coupled point (``explorer.compute.fast_force_model``: debounce +
+  equilibrium + modes + pad fields), to the browser showing the new point's status line
+  (the new modes are on the page), and to the Reynolds point replacing the preview;
+- page load also to the first interactive (Plotly) plot drawn;
+- simulation: "1 s simulated -> first playback frame", from the click on Simulate to the
+  browser holding the run's playback, with the run's own wall time and the playback set-up
+  (``_simulation``; load average printed with it).
 
 The end-to-end test (``tests/test_explorer_e2e.py``) checks correctness only; these
 numbers are measured here.
@@ -36,7 +41,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from explorer import headless  # noqa: E402
+from explorer import compute, headless  # noqa: E402
 from explorer.app import ExplorerApp  # noqa: E402
 from explorer.session import DEBOUNCE_S  # noqa: E402
 from solver.cli.common import format_table  # noqa: E402
@@ -45,6 +50,8 @@ from solver.paths import default_model_path  # noqa: E402
 VIEWPORT = {"width": 960, "height": 600}
 TIMEOUT_S = 120.0  # any one wait; generous so that a loaded machine gives numbers, not errors
 
+# True once a Plotly figure is drawn in the page (the plot panels come after the scene)
+JS_PLOTLY_DRAWN = "() => document.querySelectorAll('.js-plotly-plot .main-svg').length > 0"
 # Runs before the page's scripts: counts, per (mesh, bone), the bone-position messages the
 # websocket worker hands to the page (viser decodes the websocket in a Web Worker).
 JS_COUNT_RECEIVED = """(() => {
@@ -113,7 +120,7 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
     shaft = [f"/rotor/{p.name}" for p in app.geom.shaft]
     t_connect: list[float] = []
     app.server.on_client_connect(lambda _c: t_connect.append(time.perf_counter()))
-    to_client, to_scene, busy = [], [], 0
+    to_client, to_scene, to_plot, busy = [], [], [], 0
     for _ in range(repeats):
         ctx, page = headless.launch(pw, VIEWPORT)
         try:
@@ -123,6 +130,8 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
             page.goto(app.url, wait_until="commit", timeout=TIMEOUT_S * 1e3)
             page.wait_for_function(JS_SHAFT_BUILT, arg=shaft, polling=10, timeout=TIMEOUT_S * 1e3)
             to_scene.append(time.perf_counter() - t0)
+            page.wait_for_function(JS_PLOTLY_DRAWN, polling=50, timeout=TIMEOUT_S * 1e3)
+            to_plot.append(time.perf_counter() - t0)
             _wait(lambda n0=n0: len(t_connect) > n0, "the server to register the client")
             to_client.append(t_connect[n0] - t0)
         finally:
@@ -132,6 +141,7 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
     return [
         ["page load -> client on server", f"{_median(to_client):.2f}", "s", note],
         ["page load -> shaft in browser", f"{_median(to_scene):.2f}", "s", "skinned meshes built"],
+        ["page load -> first plot drawn", f"{_median(to_plot):.2f}", "s", "plotly.js + figure"],
     ]
 
 
@@ -190,36 +200,105 @@ def _slider(app: ExplorerApp, s, page, repeats: int) -> list[list[str]]:
     time.sleep(0.5)
     slider = page.get_by_role("slider", name="Axial load (kN)", exact=True)
     to_server, to_busy, to_applied, to_browser, compute_s = [], [], [], [], []
+    to_preview, preview_s, cpu_preview = [], [], []
     for _ in range(repeats):
         assert s.wait_idle(TIMEOUT_S)
-        v0, a0 = s.load_kn, s.applied
+        v0, a0, p0 = s.load_kn, s.applied, s.previews
         rpm = s.speed_rpm
         shown = f"Showing {v0 - 1:.0f} kN, {rpm:.0f} rpm"  # the status line of the new point
         slider.focus()
         page.evaluate(JS_WATCH_BUSY)
         wall0 = time.time()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         slider.press("ArrowLeft")
         to_busy.append(page.evaluate("() => window.__ssvBusy") / 1e3 - wall0)
         _wait(lambda v0=v0: s.load_kn != v0, "the slider value on the server")
         to_server.append(time.perf_counter() - t0)
-        _wait(lambda a0=a0: s.applied > a0, "the recomputed point")
-        to_applied.append(time.perf_counter() - t0)
+        # the surrogate's preview (explorer.compute.fast_force_model), then the Reynolds point
+        _wait(lambda a0=a0, p0=p0: s.previews > p0 or s.applied > a0, "the preview")
+        if s.previews > p0:
+            to_preview.append(time.perf_counter() - t0)
+            cpu_preview.append(time.process_time() - c0)
+            preview_s.append(s.shown.elapsed_s)
         page.wait_for_function(
             "(s) => document.body.innerText.includes(s)", arg=shown, polling=10,
             timeout=TIMEOUT_S * 1e3,
         )  # fmt: skip
         to_browser.append(time.perf_counter() - t0)
+        _wait(lambda a0=a0: s.applied > a0, "the recomputed point")
+        to_applied.append(time.perf_counter() - t0)
         compute_s.append(s.shown.elapsed_s)
     ms = lambda xs: f"{1e3 * _median(xs):.0f}"  # noqa: E731
     sec = lambda xs: f"{_median(xs):.2f}"  # noqa: E731
+    fast = compute.fast_force_model(app.am, s.force_model) or "none"
     return [
         ["key press -> server value", ms(to_server), "ms", "websocket round trip"],
         ["key press -> busy shown", ms(to_busy), "ms", "'computing …' in the page"],
-        ["key press -> point applied", sec(to_applied), "s", f"debounce {DEBOUNCE_S} s + compute"],
+        ["key press -> preview applied", sec(to_preview), "s",
+         f"{fast} equilibrium + modes + pads, debounce {DEBOUNCE_S} s"],
+        ["  server CPU in that time", sec(cpu_preview), "s", "process CPU, all threads"],
         ["key press -> new modes shown", sec(to_browser), "s", "status line in the browser"],
-        ["coupled point compute", sec(compute_s), "s", "equilibrium + K,C + 18 modes"],
-    ]
+        ["key press -> Reynolds applied", sec(to_applied), "s", "refined in the background"],
+        ["preview point compute", sec(preview_s), "s", f"{fast}, one point"],
+        ["Reynolds point compute", sec(compute_s), "s", "equilibrium + K,C + 14 modes"],
+    ]  # fmt: skip
+
+
+SIM_FORCE_MODEL = "similarity"  # the run of the "1 s simulated" row (the panel's default)
+# The text of the playback's time label as the browser holds it (explorer.playback)
+JS_TIME_LABEL = (
+    "() => window.__viserSceneTree?.getState()['/simulation/time']?.message.props.text ?? ''"
+)
+
+
+def _simulation(app: ExplorerApp, s, page, repeats: int) -> list[list[str]]:
+    """1 s simulated -> first playback frame: from the click on "Simulate" in the page to
+    the browser holding the new run's playback (its time label), with the parts: the run
+    itself (solver.transient.simulate on the simulation queue), the playback set-up
+    (static condensation of the shaft, Reynolds pads at the equilibrium, trail nodes) and
+    the first frame pushed (explorer.run_panels.SimulationTab timestamps)."""
+    import os
+
+    sim = s.sim
+    sim.set("force_model", SIM_FORCE_MODEL)
+    sim.set("duration_s", 1.0)
+    total, wall, cpu, setup, first, loads, queued, shown = [], [], [], [], [], [], [], []
+    for _ in range(max(1, min(repeats, 2))):
+        cur = sim.simulator.current
+        number = 1 if cur is None else cur.number + 1
+        tag = f"run {number}"
+        c0 = time.process_time()
+        page.get_by_role("button", name="Simulate", exact=True).click()
+        _wait(lambda c=cur: (sim.simulator.current or c) is not c, "the run to start")
+        run = sim.simulator.current
+        assert run.number == number
+        page.wait_for_function(
+            f"() => ({JS_TIME_LABEL})().includes({tag!r})", polling=20,
+            timeout=30 * TIMEOUT_S * 1e3,
+        )  # fmt: skip
+        total.append(time.perf_counter() - sim.t_click)  # from the click reaching the server
+        cpu.append(time.process_time() - c0)
+        loads.append(os.getloadavg()[0])
+        assert run.result is not None and run.result.ok, run.outcome_text()
+        _wait(lambda: math.isfinite(sim.t_first_frame), "the first playback frame")
+        wall.append(run.wall_s)
+        queued.append(run.t_started - sim.t_click)
+        setup.append(sim.t_ready - sim.t_done)
+        first.append(sim.t_first_frame - sim.t_ready)
+        shown.append(sim.t_click + total[-1] - sim.t_first_frame)
+    sim.release_scene()
+    ms = lambda xs: f"{1e3 * _median(xs):.0f}"  # noqa: E731
+    return [
+        ["1 s simulated -> first playback frame", f"{_median(total):.1f}", "s",
+         f"Simulate on server -> playback in browser; {SIM_FORCE_MODEL}, cb:40; "
+         f"load avg {_median(loads):.1f}"],
+        ["  click -> run starts", ms(queued), "ms", "simulation queue"],
+        ["  the run (1 s simulated)", f"{_median(wall):.1f}", "s",
+         f"wall, with set-up; process CPU {_median(cpu):.1f} s (all threads)"],
+        ["  run end -> playback ready", ms(setup), "ms", "condensation + Reynolds pads"],
+        ["  playback ready -> first frame", ms(first), "ms", "bones, pads, trails pushed"],
+        ["  first frame -> in the browser", ms(shown), "ms", "time label received"],
+    ]  # fmt: skip
 
 
 def main() -> int:
@@ -263,6 +342,7 @@ def main() -> int:
                 time.sleep(1.0)
                 cpu = 100 * _cpu_seconds(args.idle_seconds)
                 rows.append(["idle CPU, paused tab", f"{cpu:.1f}", "% of a core", window])
+                rows += _simulation(app, s, page, args.repeats)
             finally:
                 ctx.close()
     finally:

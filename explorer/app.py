@@ -27,6 +27,7 @@ from explorer import compute, export, plots
 from explorer.animation import FRAME_RATE_HZ, Animator
 from explorer.geometry import MachineGeometry, build_geometry
 from explorer.jobs import Background, LatestQueue, PointCache, PointKey, PointResult, Sweeps
+from explorer.linear_panels import LinearResponses
 from explorer.panels import RPM
 from explorer.scene import apply_camera, machine_camera
 from explorer.session import Session, Shared
@@ -56,6 +57,8 @@ class ExplorerApp:
         self.cache = PointCache(self.am)
         self.compute_queue = LatestQueue("explorer-compute", self._stop)
         self.plot_queue = LatestQueue("explorer-plots", self._stop)
+        self.sim_queue = LatestQueue("explorer-simulate", self._stop)  # explorer.run_panels
+        self.refine_queue = LatestQueue("explorer-refine", self._stop)  # Reynolds after preview
         self.background = Background(self._stop, yield_to=self.compute_queue)
         self.animator = Animator(self._stop, frame_rate_hz)
         self.exporter = export.Exporter(export_dir)
@@ -73,6 +76,9 @@ class ExplorerApp:
             self.am, self.cache, self.background,
             sweep_points=sweep_points, campbell_speeds=campbell_speeds,
         )  # fmt: skip
+        self.linear = LinearResponses(self.am, self.background)  # after Campbell, before sweeps
+        if self.am.coupled:  # load the preview surrogate before the first load change
+            self.refine_queue.submit("warm", lambda: compute.fast_force_model(self.am, "reynolds"))
         self.shared = Shared(
             am=self.am, geom=self.geom, cache=self.cache, compute_queue=self.compute_queue,
             plot_queue=self.plot_queue, sweeps=self.sweeps, exporter=self.exporter,
@@ -81,6 +87,7 @@ class ExplorerApp:
             speed_range_rpm=(10.0 * math.ceil(sp[0] / 10), 10.0 * math.floor(sp[-1] / 10)),
             default_speed_rpm=speed_rpm,
             placeholder_image=plots.to_array(plots.placeholder_figure("", "computing …")),
+            sim_queue=self.sim_queue, refine_queue=self.refine_queue, linear=self.linear,
         )  # fmt: skip
         if self.am.coupled:  # the default point before any tab asks for it
             self.compute_queue.submit("app", lambda: self.cache.get_or_compute(self.default_key))
@@ -172,6 +179,8 @@ class ExplorerApp:
         self.background.stop()
         self.compute_queue.stop()
         self.plot_queue.stop()
+        self.sim_queue.stop()
+        self.refine_queue.stop()
         self.animator.stop()
         self.server.stop()
 

@@ -41,6 +41,11 @@ DEFAULT_FORCE_MODEL = "reynolds"
 # force models offered in the explorer (solver.forces.FORCE_MODELS less "linear", which needs
 # the load it is linearized at): surrogates load their shipped files on first use
 FORCE_MODEL_CHOICES = ("reynolds", "interpolator", "ann", "similarity")
+# the surrogate shown first while a Reynolds point computes (fast_force_model): at -100 kN on
+# the W501D its collar position is within 0.1 nm and its axial frequency within 0.02 Hz of
+# Reynolds (docs/interpolator.md has its accuracy over the domain); outside its domain the
+# tab waits for the Reynolds point instead
+FAST_FORCE_MODELS = ("interpolator", "similarity")  # the first whose shipped file loads
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,50 @@ def force_model(am: AppModel, name: str = DEFAULT_FORCE_MODEL):
         return _FORCE_MODELS[key]
 
 
+_FAST: dict[int, str | None] = {}
+
+
+def fast_force_model(am: AppModel, name: str) -> str | None:
+    """The surrogate that answers first when a tab asks for the Reynolds film (``name`` ==
+    ``reynolds``): its point is shown at once, marked, and replaced when the Reynolds point
+    is done. The first of ``FAST_FORCE_MODELS`` that loads for the model's bearing (loaded
+    once); None when ``name`` is already fast, no surrogate loads, or the model has no
+    thrust bearing."""
+    if not am.coupled or name != DEFAULT_FORCE_MODEL:
+        return None
+    key = id(am.thrust)
+    if key not in _FAST:
+        found = None
+        for cand in FAST_FORCE_MODELS:
+            try:
+                force_model(am, cand)
+            except Exception as exc:  # noqa: BLE001 - a missing/old file: try the next one
+                print(f"explorer: fast force model {cand!r} unavailable: {exc}")
+                continue
+            found = cand
+            break
+        _FAST[key] = found
+    return _FAST[key]
+
+
+_CONTEXTS: dict[int, Any] = {}
+
+
+def hinged_context(am: AppModel):
+    """The rotor's hinged static factorization (:func:`solver.coupled.equilibrium.
+    hinged_context`), built once per model: it does not depend on load or speed and is the
+    largest share of a surrogate point's time when rebuilt per point."""
+    from solver.coupled.equilibrium import hinged_context as build
+
+    with _FORCE_MODELS_LOCK:
+        ctx = _CONTEXTS.get(id(am.machine))
+    if ctx is None:
+        ctx = build(am.machine)
+        with _FORCE_MODELS_LOCK:
+            _CONTEXTS[id(am.machine)] = ctx
+    return ctx
+
+
 def compute_point(
     am: AppModel,
     load_n: float,
@@ -104,6 +153,7 @@ def compute_point(
         am.rotor, am.machine, load_n if am.coupled else None, speed_rad_s,
         n_modes=COMPUTED_MODES, start=start, fields=True,
         force_model=force_model(am, force_model_name) if am.coupled else None,
+        context=hinged_context(am) if am.coupled else None,
     )  # fmt: skip
 
 
@@ -217,3 +267,112 @@ def sweep_view(
         failed_messages=tuple(messages[i] for i in bad),
         speed_rad_s=float(speed_rad_s),
     )
+
+
+# ---------------------------------------------------------------------- linear responses
+
+UNBALANCE_SPEEDS = 121  # speeds of the unbalance response (Campbell's speed range)
+FRF_POINTS = 600  # frequencies of the axial FRF
+FRF_FMAX_FACTOR = 2.5  # the axial FRF up to this multiple of the axial mode's frequency
+CRITICAL_ORDERS = (1.0, 2.0)  # the order lines whose crossings are critical speeds
+
+
+def bearing_stations(rotor: RotorModel) -> list[tuple[str, int]]:
+    """(name, node) of every journal bearing: where the unbalance response is shown."""
+    return [(b.name, b.node) for b in rotor.bearings]
+
+
+def compute_unbalance(am: AppModel, n_speeds: int = UNBALANCE_SPEEDS,
+                      progress: Callable[[int, int], None] | None = None):  # fmt: skip
+    """Steady 1X response of the thrust-free rotor to the model's unbalances over the
+    Campbell speed range plus the operating speed (:func:`solver.linear.harmonic.
+    unbalance_response`, direct solve). ``ValueError`` when the model has no unbalance."""
+    from solver.linear.harmonic import unbalance_response
+
+    if not am.rotor.unbalances:
+        raise ValueError(f"{am.rotor.source}: the model defines no unbalances")
+    speeds = np.union1d(campbell_speeds(am.rotor, n_speeds), [am.rotor.speed_rad_s])
+    return unbalance_response(am.rotor, speeds, progress=progress)
+
+
+@dataclass(frozen=True)
+class AxialFRF:
+    """Receptances of the coupled point to a harmonic axial force on the rotor: ``h``
+    (3, n_f) = (y/F_y [m/N], θ/F_y, ψ/F_y [rad/N] at the collar) at ``freq_hz``."""
+
+    freq_hz: np.ndarray
+    h: np.ndarray
+    labels: tuple[str, ...]
+    axial_mode_hz: float
+    load_n: float
+    speed_rad_s: float
+
+
+def compute_axial_frf(am: AppModel, p: OperatingPoint, n: int = FRF_POINTS) -> AxialFRF:
+    """The axial FRF of a coupled operating point (its system: rotor, journals and the
+    thrust film's K, C at the equilibrium; :func:`solver.linear.harmonic.frf`), from
+    ~0 to ``FRF_FMAX_FACTOR`` × the axial mode's frequency."""
+    from solver.fe.assembly import parse_dof
+    from solver.linear.harmonic import frf
+
+    if not p.coupled or p.system is None:
+        raise ValueError("the axial FRF needs a coupled operating point (thrust film)")
+    f_ax = float(p.modes.frequency_hz[p.axial_mode]) if p.modes is not None else 50.0
+    fmax = FRF_FMAX_FACTOR * max(f_ax, 1.0)
+    f = np.linspace(fmax / n, fmax, n)
+    c = am.rotor.collar_node
+    outs = [parse_dof(am.rotor, t) for t in ("axial", f"theta@{c}", f"psi@{c}")]
+    r = frf(p.system, outs[0], outs, f)
+    return AxialFRF(f, r.H.T.copy(), ("y/F_y [m/N]", "θ/F_y [rad/N]", "ψ/F_y [rad/N]"), f_ax,
+                    p.load_n, p.speed_rad_s)  # fmt: skip
+
+
+def critical_speeds(c: CampbellResult, speed_rad_s: float,
+                    orders: Sequence[float] = CRITICAL_ORDERS) -> list[dict]:  # fmt: skip
+    """Critical speeds of a Campbell diagram: every speed where a track's damped frequency
+    crosses an order line (``solver.linear.campbell.crossings``, linear between the
+    computed speeds), with the track's damping and whirl there and the separation margin
+    ``100 (N_c - N_op) / N_op`` % from the operating speed (API 684 sign: negative below).
+    Rows sorted by speed."""
+    from solver.linear.campbell import crossings
+
+    rows = []
+    sp = c.speed_rad_s
+    for j in range(c.frequency_hz.shape[1]):
+        for o in orders:
+            for s in crossings(sp, c.frequency_hz[:, j], o):
+                k = int(np.clip(np.searchsorted(sp, s), 1, sp.size - 1))
+                t = (s - sp[k - 1]) / (sp[k] - sp[k - 1])
+                h = (1 - t) * c.h[k - 1, j] + t * c.h[k, j]
+                near = k if t >= 0.5 else k - 1
+                whirl = c.whirl_class[near][j] if c.whirl_class else (
+                    "forward" if c.whirl[near, j] > 0 else "backward"
+                )  # fmt: skip
+                rows.append({
+                    "order": float(o), "track": j + 1, "speed_rad_s": float(s),
+                    "frequency_hz": float(o * s / (2 * np.pi)), "h": float(h), "whirl": whirl,
+                    "margin_pct": float(100.0 * (s - speed_rad_s) / speed_rad_s),
+                })  # fmt: skip
+    return sorted(rows, key=lambda r: r["speed_rad_s"])
+
+
+def critical_speed_markdown(rows: Sequence[dict], speed_rad_s: float) -> str:
+    """The critical-speed table as the page shows it (rpm, Hz, %)."""
+    rpm = 60.0 / (2 * np.pi)
+    if not rows:
+        return (
+            f"No mode crosses the 1X or 2X line between the Campbell speeds "
+            f"(operating speed {speed_rad_s * rpm:.0f} rpm)."
+        )
+    lines = [
+        f"**Critical speeds** (separation margin from {speed_rad_s * rpm:.0f} rpm)",
+        "",
+        "| order | mode | speed [rpm] | f [Hz] | whirl | h | margin |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['order']:g}X | {r['track']} | {r['speed_rad_s'] * rpm:.0f} | "
+            f"{r['frequency_hz']:.2f} | {r['whirl']} | {r['h']:.3f} | {r['margin_pct']:+.1f} % |"
+        )
+    return "\n".join(lines)

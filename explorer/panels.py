@@ -120,7 +120,17 @@ def status_text(
         what = f"{requested.speed_rpm:.0f} rpm"
         if coupled:
             what = f"{requested.load_kn:.0f} kN, {what}"
-        lines.append(f"⏳ computing {what} …")
+        line = f"⏳ computing {what} …"
+        if (
+            coupled
+            and requested.force_model != force_model
+            and (
+                abs(requested.load_n - shown.load_n) < 1.0
+                and abs(requested.speed_rad_s - shown.speed_rad_s) < 1e-6
+            )
+        ):  # the surrogate's preview is on screen (explorer.compute.fast_force_model)
+            line = f"⏳ computing {what} with {requested.force_model} (preview: {force_model}) …"
+        lines.append(line)
     if failure is not None:
         k = failure.key
         what = f"{k.speed_rpm:.0f} rpm"
@@ -352,12 +362,8 @@ class Panel:
                 self.colourbar = gui.add_image(colourbar(PRESSURE_SCALE_MIN_PA), format="png")
                 self.colourbar_scale_pa = PRESSURE_SCALE_MIN_PA
                 self.pad_md = gui.add_markdown("Click a pad for its tilt, load, film, pressure.")
-        self.plots = {}
-        with gui.add_folder("Plots"):
-            tabs = gui.add_tab_group()
-            for name in plots.plot_names(spec.coupled):
-                with tabs.add_tab(plots.PLOT_TITLES[name]):
-                    self.plots[name] = gui.add_image(placeholder_image, format="png")
+        self.plots = {}  # the interactive plots: explorer.linear_panels.PlotsUI fills the folder
+        self.plots_folder = gui.add_folder("Plots")
         with gui.add_folder("Export"):
             self.exports = {}
             for kind, label, coupled_only in EXPORTS:

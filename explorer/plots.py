@@ -1,11 +1,13 @@
-"""The explorer's plots: matplotlib figures (Agg, no pyplot state) rendered to arrays/PNG.
+"""The explorer's plots: interactive figures of the shown state (:mod:`explorer.figures`).
 
-The drawing itself is the solver's (``draw_*`` in :mod:`solver.plots.rotor` and
-:mod:`solver.plots.coupled`, shared with the CLI's ``--plot``). Each ``*_figure`` takes
-solver results and the current operating point and returns a ``Figure``; :func:`to_array`
-and :func:`to_png` render it. Results still being computed give a placeholder figure that
-says so; loads whose point failed are marked (red ×) on the load axis of every sweep plot.
-A model without thrust bearing has only the Campbell diagram (:func:`plot_names`).
+Each ``*_figure`` takes solver results and the current operating point and returns a
+:class:`explorer.figures.FigureSpec` (its data); the panel shows it as a Plotly figure
+(:class:`Rendered` keeps the spec and its Plotly JSON, shared by the tabs at the same
+state through :class:`RenderCache`), and exports render the same data at print resolution
+(:func:`to_png`, 300 dpi) or as CSV (:func:`to_csv`). Results still being computed give a
+placeholder that says so; loads whose point failed are marked (red ×) on the load axis of
+every sweep plot. A model without thrust bearing has only the thrust-free plots
+(:func:`plot_names`). The pressure colour bar of the bearing view stays a small image.
 """
 
 from __future__ import annotations
@@ -13,104 +15,76 @@ from __future__ import annotations
 import io
 import threading
 from collections import OrderedDict
+from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from solver.plots.coupled import (
-    draw_axial_frequency,
-    draw_s_curve,
-    draw_sensitivity,
-    draw_stability,
-)
-from solver.plots.rotor import draw_campbell
+from explorer import figures
+from explorer.figures import FigureSpec
 
-FIGSIZE_IN = (5.2, 3.4)
 DPI = 100
-PLOT_NAMES = ("campbell", "sensitivity", "stability", "s_curve", "axial_frequency")
+PLOT_NAMES = (
+    "campbell", "unbalance", "axial_frf", "sensitivity", "stability", "s_curve",
+    "axial_frequency",
+)  # fmt: skip
 PLOT_TITLES = {
-    "campbell": "Campbell diagram",
-    "sensitivity": "Sensitivity map",
-    "stability": "Stability map",
+    "campbell": "Campbell",
+    "unbalance": "Unbalance",
+    "axial_frf": "Axial FRF",
+    "sensitivity": "Sensitivity",
+    "stability": "Stability",
     "s_curve": "S-curve",
-    "axial_frequency": "Axial frequency",
+    "axial_frequency": "Axial freq.",
 }
-LOAD_PLOTS = PLOT_NAMES[1:]  # the plots over the static load (models with a thrust bearing)
+FREE_PLOTS = ("campbell", "unbalance")  # what a thrust-free model has
+LOAD_PLOTS = ("sensitivity", "stability", "s_curve", "axial_frequency")  # over static load
 COLOURBAR_SIZE_IN = (3.6, 0.62)
 RENDER_CACHE_ENTRIES = 48  # rendered plots kept (tabs at the same state share them)
 _LOCK = threading.Lock()  # Agg is not re-entrant across threads for fonts/caches
 
 
 def plot_names(coupled: bool) -> tuple[str, ...]:
-    """The plots a model has: the load plots only with a thrust bearing."""
-    return PLOT_NAMES if coupled else PLOT_NAMES[:1]
+    """The plots a model has: the load plots and the axial FRF only with a thrust bearing."""
+    return PLOT_NAMES if coupled else FREE_PLOTS
 
 
-def _figure() -> tuple[Figure, object]:
-    fig = Figure(figsize=FIGSIZE_IN, dpi=DPI, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, fig.add_subplot()
+def placeholder_figure(title: str, text: str) -> FigureSpec:
+    return figures.placeholder(title, text)
 
 
-def placeholder_figure(title: str, text: str) -> Figure:
-    fig, ax = _figure()
-    ax.set_title(title)
-    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, wrap=True)
-    ax.set_axis_off()
-    return fig
+def campbell_figure(c, speed_rad_s: float) -> FigureSpec:
+    """Damped frequencies vs speed (thrust-free rotor) with the 1X and 2X lines, the
+    critical speeds and their separation margins from ``speed_rad_s`` (table in
+    ``meta['table_md']``)."""
+    from explorer.compute import critical_speed_markdown, critical_speeds
+
+    rows = critical_speeds(c, speed_rad_s)
+    spec = figures.campbell_figure(c, speed_rad_s, critical=rows)
+    spec.meta["critical_speeds"] = rows
+    spec.meta["table_md"] = critical_speed_markdown(rows, speed_rad_s)
+    return spec
 
 
-def campbell_figure(c, speed_rad_s: float) -> Figure:
-    """Damped frequencies vs speed (thrust-free rotor), current speed marked."""
-    fig, ax = _figure()
-    draw_campbell(ax, c, speed_rad_s)
-    ax.set_title("Campbell diagram (thrust-free; -- backward)", fontsize=10)
-    return fig
-
-
-def _mark_failed(ax, sw) -> None:
-    """Red × on the load axis at each load whose point failed (``sw.failed_load_n``)."""
-    failed = getattr(sw, "failed_load_n", ())
-    if len(failed) == 0:
-        return
-    ax.plot(
-        np.asarray(failed) / 1e3, np.zeros(len(failed)), "x", color="tab:red", ms=8, mew=2,
-        transform=ax.get_xaxis_transform(), clip_on=False, label=f"failed ({len(failed)})",
-    )  # fmt: skip
-    ax.legend(fontsize=6)
-
-
-def sensitivity_figure(sw, load_n: float) -> Figure:
+def sensitivity_figure(sw, load_n: float) -> FigureSpec:
     """Coupled damped frequencies vs static load, tracked by MAC."""
-    fig, ax = _figure()
-    draw_sensitivity(ax, sw, load_n)
-    _mark_failed(ax, sw)
-    return fig
+    return figures.sensitivity_figure(sw, load_n)
 
 
-def stability_figure(sw, load_n: float) -> Figure:
+def stability_figure(sw, load_n: float) -> FigureSpec:
     """Non-dimensional damping h vs static load."""
-    fig, ax = _figure()
-    draw_stability(ax, sw, load_n)
-    _mark_failed(ax, sw)
-    return fig
+    return figures.stability_figure(sw, load_n)
 
 
-def s_curve_figure(sw, load_n: float, y_m: float) -> Figure:
+def s_curve_figure(sw, load_n: float, y_m: float) -> FigureSpec:
     """Equilibrium axial position of the collar vs static load."""
-    fig, ax = _figure()
-    draw_s_curve(ax, sw, (load_n, y_m))
-    _mark_failed(ax, sw)
-    return fig
+    return figures.s_curve_figure(sw, load_n, y_m)
 
 
-def axial_frequency_figure(sw, load_n: float, f_now: float) -> Figure:
+def axial_frequency_figure(sw, load_n: float, f_now: float) -> FigureSpec:
     """Damped frequency of the axial mode (largest axial participation) vs static load."""
-    fig, ax = _figure()
-    draw_axial_frequency(ax, sw, (load_n, f_now))
-    _mark_failed(ax, sw)
-    return fig
+    return figures.axial_frequency_figure(sw, load_n, f_now)
 
 
 def pressure_colourbar_figure(
@@ -133,36 +107,64 @@ def pressure_colourbar_figure(
     return fig
 
 
+@dataclass(frozen=True)
+class Rendered:
+    """A figure ready for the panel: its data and its Plotly figure (small and large)."""
+
+    spec: FigureSpec
+    plotly: object  # plotly.graph_objects.Figure
+
+    def large(self):
+        return figures.to_plotly(self.spec, large=True)
+
+
+def render(obj) -> Rendered | np.ndarray:
+    """A :class:`FigureSpec` → :class:`Rendered`; a matplotlib figure → RGB array."""
+    if isinstance(obj, FigureSpec):
+        return Rendered(obj, figures.to_plotly(obj))
+    return to_array(obj)
+
+
 class RenderCache:
-    """Rendered plots (RGB arrays) by a key that names what they show; least recent out."""
+    """Rendered plots by a key that names what they show; least recent out. Figure specs
+    become :class:`Rendered`, matplotlib figures RGB arrays (the colour bar)."""
 
     def __init__(self, max_entries: int = RENDER_CACHE_ENTRIES) -> None:
         self._lock = threading.Lock()
-        self._items: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._items: OrderedDict[tuple, object] = OrderedDict()
         self.max_entries = max_entries
 
-    def get(self, key: tuple, make) -> np.ndarray:
+    def get(self, key: tuple, make):
         with self._lock:
             if key in self._items:
                 self._items.move_to_end(key)
                 return self._items[key]
-        img = to_array(make())
+        out = render(make())
         with self._lock:
-            self._items[key] = img
+            self._items[key] = out
             while len(self._items) > self.max_entries:
                 self._items.popitem(last=False)
-        return img
+        return out
 
 
-def to_array(fig: Figure) -> np.ndarray:
-    """RGB uint8 (H, W, 3)."""
+def to_array(fig) -> np.ndarray:
+    """RGB uint8 (H, W, 3) of a matplotlib figure (or of a spec drawn at screen dpi)."""
+    if isinstance(fig, FigureSpec):
+        fig = figures.to_matplotlib(fig, dpi=DPI)
     with _LOCK:
         fig.canvas.draw()
         return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
 
 
-def to_png(fig: Figure) -> bytes:
+def to_png(fig, dpi: int = figures.PRINT_DPI) -> bytes:
+    """PNG bytes: a spec at print resolution, a matplotlib figure at its own dpi."""
+    if isinstance(fig, FigureSpec):
+        return figures.to_png(fig, dpi=dpi)
     with _LOCK:
         buf = io.BytesIO()
         fig.savefig(buf, format="png")
         return buf.getvalue()
+
+
+def to_csv(spec: FigureSpec) -> bytes:
+    return figures.to_csv(spec)

@@ -16,11 +16,11 @@ import math
 import threading
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from explorer import compute, export, plots
+from explorer import compute, export, linear_panels, plots
 from explorer.animation import Animator
 from explorer.geometry import MachineGeometry
 from explorer.jobs import LatestQueue, PointCache, PointKey, PointResult, Sweeps
@@ -47,7 +47,7 @@ from explorer.scene import (
     machine_camera,
 )
 
-DEBOUNCE_S = 0.25  # quiet time after the last slider move before a new point is computed
+DEBOUNCE_S = 0.15  # quiet time after the last slider move before a new point is computed
 PLOT_DELAY_S = 0.05  # plots re-rendered this long after the last change
 SCREENSHOT_SIZE = (720, 1280)  # (height, width) of the screenshot render
 RENDER_TIMEOUT_S = 30.0
@@ -74,6 +74,9 @@ class Shared:
     speed_range_rpm: tuple[float, float]
     default_speed_rpm: float
     placeholder_image: np.ndarray
+    sim_queue: LatestQueue | None = None  # simulations of every tab (explorer.run_panels)
+    refine_queue: LatestQueue | None = None  # Reynolds points after their surrogate preview
+    linear: object | None = None  # explorer.linear_panels.LinearResponses
 
 
 class Session:
@@ -120,12 +123,17 @@ class Session:
         # counters
         self.errors: list[str] = []
         self.applied = 0
+        self.previews = 0  # surrogate previews shown while a Reynolds point computes
+        self.last_preview_latency_s = math.nan
         self.frames = 0
         self.exports: list = []
         self.last_latency_s = math.nan
         self.frame_push_s: list[float] = []
+        self.sim = None  # explorer.run_panels.SimulationTab, attached with the panel
         self._update_motion()
         shared.sweeps.subscribe(self._on_sweep)
+        if shared.linear is not None:  # the unbalance response, when it is done
+            shared.linear.subscribe(self._refresh_plots)
         shared.sweeps.want(self.id, self.speed_rad_s, self.force_model)
         self._request()
         self._texts()
@@ -178,11 +186,15 @@ class Session:
             force_models=compute.FORCE_MODEL_CHOICES,
         )
         panel = Panel(client.gui, spec, self, self.s.placeholder_image)
+        linear_panels.attach_plots(self, client.gui, panel)  # after the scene, in the plot worker
         with self._lock:
             self.scene, self.panel = scene, panel
             self._show_point()
         self._relabel(0)
         self._refresh_plots()
+        from explorer.run_panels import SimulationTab
+
+        self.sim = SimulationTab(self, client)
         self.s.animator.wake()
 
     def _relabel(self, i: int) -> None:
@@ -202,9 +214,15 @@ class Session:
     def close(self) -> None:
         with self._lock:
             self.closed = True
+        if self.sim is not None:
+            self.sim.close()
         self.s.animator.remove(self)
         self.s.compute_queue.cancel(self.id)
         self.s.plot_queue.cancel(self.id)
+        if self.s.refine_queue is not None:
+            self.s.refine_queue.cancel(self.id)
+        if self.s.linear is not None:
+            self.s.linear.unsubscribe(self._refresh_plots)
         self.s.plot_queue.cancel((self.id, "labels"))
         self.s.sweeps.unsubscribe(self._on_sweep)
         self.s.sweeps.release(self.id)
@@ -347,10 +365,30 @@ class Session:
     def _compute(self, key: PointKey) -> None:
         with self._lock:
             start = self.shown.point if self.shown.point.coupled else None
+        fast = compute.fast_force_model(self.s.am, key.force_model)
+        if fast is not None and self.s.refine_queue is not None and self.s.cache.get(key) is None:
+            # the surrogate's point first (shown, marked), the Reynolds point after it
+            pre = self.s.cache.get_or_compute(replace(key, force_model=fast), start)
+            if pre.ok:
+                self._apply(pre, preview=True)
+                self.s.refine_queue.submit(self.id, lambda: self._refine(key, pre.point))
+                return
         res = self.s.cache.get_or_compute(key, start)
         self._apply(res)
 
-    def _apply(self, res: PointResult) -> None:
+    def _refine(self, key: PointKey, start) -> None:
+        """The Reynolds point after its preview: once no tab's request is computing, and
+        only while the tab still asks for it."""
+        while not self.s.compute_queue.idle.wait(0.2):
+            if self.closed or self.requested != key:
+                return
+        if self.closed or self.requested != key:
+            return
+        res = self.s.cache.get_or_compute(key, start)
+        if self.requested == key:  # else it stays cached; the newer preview is on screen
+            self._apply(res)
+
+    def _apply(self, res: PointResult, preview: bool = False) -> None:
         with self._lock:
             if self.closed:
                 return
@@ -366,7 +404,11 @@ class Session:
                 self.failure = None
                 k, m = compute.follow_mode(prev, self.point.modes, self.selected)
                 self.selected, self._mac = k, m
-                self.applied += 1
+                if preview:  # counted apart: ``applied`` counts the points asked for
+                    self.previews += 1
+                    self.last_preview_latency_s = time.perf_counter() - self._t_request
+                else:
+                    self.applied += 1
                 if latest:
                     self.last_latency_s = time.perf_counter() - self._t_request
                 self._update_motion()
@@ -460,7 +502,7 @@ class Session:
             self.panel.progress_md.content = self.progress_md
 
     def _show_pads(self) -> None:
-        if self.scene is None or not self.s.geom.pads:
+        if self.scene is None or not self.s.geom.pads or (self.sim and self.sim.owns_scene):
             return
         self.scene.show_pads(
             self.point.bearing, magnification=self.magnification,
@@ -557,6 +599,7 @@ class Session:
             out["campbell"] = placeholder("campbell", f"Campbell failed:\n{units(camp.error)}")
         else:
             out["campbell"] = placeholder("campbell", "computing in the background …")
+        out.update(linear_panels.figure_specs(self.s.linear, p, self.coupled))
         if not self.coupled:
             return out
         st = self.s.sweeps.load_sweep(self.speed_rad_s, self.force_model)
@@ -594,11 +637,13 @@ class Session:
             img = self.s.renders.get(key, make)
             handle = self.panel.plots.get(name)
             if handle is not None:
-                handle.image = img
+                handle.show(key, img)
 
     # ---------------------------------------------------------------------- animation
 
     def wants_frames(self) -> bool:
+        if self.sim is not None and self.sim.owns_scene:  # a run's playback has the scene
+            return self.scene is not None and self.sim.wants_frames()
         return (
             self.scene is not None and self.motion is not None and (self.play or self._pose_dirty)
         )
@@ -612,6 +657,8 @@ class Session:
     def frame(self, dt_s: float) -> None:
         """Advance the phase (when playing) and send one pose to the tab's scene."""
         t0 = time.perf_counter()
+        if self.sim is not None and self.sim.owns_scene:
+            return self.sim.frame(dt_s)
         with self._lock:
             if self.closed or self.scene is None:
                 return

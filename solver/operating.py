@@ -78,11 +78,14 @@ def operating_point(
     fields: bool = False,
     with_modes: bool = True,
     force_model=None,
+    context=None,
 ) -> OperatingPoint:
     """The operating point of a rotor (with its thrust ``machine``, or None) at a static
     axial load (N, None: thrust-free) and speed (rad/s, None: the model's).
 
-    ``force_model`` (:mod:`solver.forces`, default Reynolds) gives the film's forces.
+    ``force_model`` (:mod:`solver.forces`, default Reynolds) gives the film's forces;
+    ``context`` a :func:`solver.coupled.equilibrium.hinged_context` of ``machine`` to reuse
+    (it depends on the rotor only: built once, it saves a factorization per point).
     Raises :class:`solver.status.SolverError` (e.g. no film equilibrium at that load)."""
     t0 = time.perf_counter()
     speed = rotor.speed_rad_s if speed_rad_s is None else float(speed_rad_s)
@@ -102,6 +105,7 @@ def operating_point(
     pt = analyze_load(
         machine, load_n, speed_rad_s=speed, start=prev, n_modes=n_modes, fields=fields,
         fmax_hz=fmax_hz, h_max=h_max, with_modes=with_modes, force_model=force_model,
+        context=context,
     )  # fmt: skip
     eq = pt.equilibrium
     return OperatingPoint(

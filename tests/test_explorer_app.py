@@ -95,10 +95,11 @@ def test_mode_selection_and_exports(small_app, tmp_path):
     assert s.motion.reference == "peak" and s.motion.peak_m == pytest.approx(20e-6)
     assert abs(p1 - p0).max() <= 2 * 20e-6 * s.magnification * (1 + 1e-9)
     assert _wait(lambda: small_app.sweeps.campbell.finished, 30)
-    assert list(s.figure_specs()) == ["campbell"]  # no thrust bearing: no load plots
+    # no thrust bearing: no load plots, no axial FRF
+    assert list(s.figure_specs()) == ["campbell", "unbalance"]
     name, data = s.export_data("plots_zip")
     with zipfile.ZipFile(io.BytesIO(data)) as z:
-        assert z.namelist() == ["campbell.png"]
+        assert z.namelist() == ["campbell.png", "unbalance.png"]
         assert z.read("campbell.png")[:8] == b"\x89PNG\r\n\x1a\n"
     name, data = s.export_data("modes_json")
     assert name.endswith("3000rpm-modes.json")
@@ -115,6 +116,7 @@ def test_mode_selection_and_exports(small_app, tmp_path):
 def test_a_thrust_free_model_shows_only_what_it_has():
     from unittest.mock import MagicMock
 
+    from explorer import plots
     from explorer.panels import EXPORTS, Panel, PanelSpec
 
     def labels(gui, method):
@@ -132,11 +134,11 @@ def test_a_thrust_free_model_shows_only_what_it_has():
         assert ("Thrust bearing view" in buttons) is coupled
         assert ("Equilibrium (JSON)" in buttons) is coupled
         assert ("Force model" in labels(gui, "add_dropdown")) is coupled
-        assert list(panel.plots) == (
-            ["campbell", "sensitivity", "stability", "s_curve", "axial_frequency"]
-            if coupled
-            else ["campbell"]
-        )
+        assert hasattr(panel, "plots_folder")  # filled by explorer.linear_panels.PlotsUI
+        assert plots.plot_names(coupled) == (
+            ("campbell", "unbalance", "axial_frf", "sensitivity", "stability", "s_curve",
+             "axial_frequency") if coupled else ("campbell", "unbalance")
+        )  # fmt: skip
         assert len(panel.exports) == len([e for e in EXPORTS if coupled or not e[2]])
         assert "µm" in next(sl for sl in sliders if sl.startswith("Amplitude"))
 
@@ -357,3 +359,233 @@ def test_readme_explorer_commands_serve_and_stop_on_ctrl_c(tmp_path):
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
+
+
+# ------------------------------------------------------------- interactive plots (issue 12)
+
+
+@pytest.fixture(scope="module")
+def two_disk_campbell():
+    from explorer import compute
+
+    am = compute.load_app_model(TWO_DISK)
+    return am, compute.compute_campbell(am, n_speeds=13)
+
+
+def test_campbell_figure_1x_line_crosses_at_the_solvers_critical_speeds(two_disk_campbell):
+    """Each 1X critical speed of the figure lies on the 1X line, where the figure's own
+    track data crosses it, and is the solver's (``CampbellResult.critical_speeds_rad_s``);
+    its separation margin is (N_c − N_op) / N_op."""
+    from explorer import figures, plots
+
+    am, c = two_disk_campbell
+    op = am.rotor.speed_rad_s
+    spec = plots.campbell_figure(c, op)
+    one_x = spec.trace("1X")
+    np.testing.assert_allclose(one_x.y, one_x.x / 60.0)  # 1X: f [Hz] = rpm / 60
+    rows = [r for r in spec.meta["critical_speeds"] if r["order"] == 1.0]
+    solver = sorted(s for ss in c.critical_speeds_rad_s for s in ss)
+    assert len(solver) >= 2  # the two-disk rotor has 1X crossings below 4000 rpm
+    np.testing.assert_allclose(sorted(r["speed_rad_s"] for r in rows), solver, rtol=1e-12)
+    rpm = 60.0 / (2 * math.pi)
+    for r in rows:
+        x = r["speed_rad_s"] * rpm
+        assert r["frequency_hz"] == pytest.approx(x / 60.0, rel=1e-12)  # on the 1X line
+        # the track's plotted data (forward and backward pieces) crosses 1X there
+        pieces = [t for t in spec.traces if t.group == f"mode {r['track']}"]
+        y = np.nanmax(np.array([t.y for t in pieces], float), axis=0)  # pieces share points
+        k = int(np.searchsorted(one_x.x, x))
+        d0, d1 = y[k - 1] - one_x.x[k - 1] / 60, y[k] - one_x.x[k] / 60
+        assert d0 * d1 < 0
+        root = one_x.x[k - 1] + d0 / (d0 - d1) * (one_x.x[k] - one_x.x[k - 1])
+        assert root == pytest.approx(x, rel=1e-9)
+        assert r["margin_pct"] == pytest.approx(100 * (r["speed_rad_s"] - op) / op)
+    two_x = spec.trace("2X")
+    np.testing.assert_allclose(two_x.y, 2 * two_x.x / 60.0)
+    md = spec.meta["table_md"]
+    assert "| 1X |" in md and "| 2X |" in md and f"{rows[0]['margin_pct']:+.1f} %" in md
+    # 12 tracks, 12 different colours and marker symbols; the legend is outside the data
+    styles = {(t.colour, t.symbol) for t in spec.traces if t.name.startswith("mode ")}
+    assert len(styles) == c.n_tracks == 12 and len({s[0] for s in styles}) == 12
+    fig = figures.to_plotly(spec)
+    assert fig.layout.legend.y < 0 and fig.layout.legend.yanchor == "top"  # below the axes
+    assert figures.to_plotly(spec, large=True).layout.legend.x > 1  # right of the axes
+
+
+def _png_size(png: bytes) -> tuple[int, int]:
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+
+
+def test_figure_exports_are_the_figure_data_csv_and_print_png(two_disk_campbell):
+    import csv as csvmod
+
+    from explorer import figures, plots
+
+    am, c = two_disk_campbell
+    spec = plots.campbell_figure(c, am.rotor.speed_rad_s)
+    rows = list(csvmod.reader(io.StringIO(figures.to_csv(spec).decode())))
+    data = [r for r in rows if r and not r[0].startswith("#")]
+    head, body = data[0], data[1:]
+    assert head[:3] == ["trace", "speed [rpm]", "y"]
+    got = [(float(r[1]), float(r[2])) for r in body if r[0] == "mode 3" and r[2]]
+    t = spec.trace("mode 3")
+    want = [(x, y) for x, y in zip(t.x, t.y, strict=True) if np.isfinite(y)]
+    np.testing.assert_allclose(got, want, rtol=1e-8)  # 9 significant digits
+    # the Campbell's own numbers: mode 3's plotted frequencies are the tracked ones
+    fw = c.whirl[:, 2] > 0
+    np.testing.assert_allclose(np.array(t.y)[fw], c.frequency_hz[fw, 2])
+    w, h = _png_size(plots.to_png(spec))
+    assert w == figures.PNG_SIZE_IN[0] * figures.PRINT_DPI == 2400 and h >= 1200
+
+
+def _sine_record(f0=16.3, amp=5e-6, fs=1000.0, seconds=10.0, meta=None):
+    from solver.signals import TimeHistory
+
+    t = np.arange(int(fs * seconds)) / fs
+    y = amp * np.sin(2 * np.pi * f0 * t + 0.3)
+    th = 2e-6 * np.cos(2 * np.pi * 60.0 * t)
+    md = {"excitation_hz": {"axial": f0, "unbalance": 60.0}} if meta is None else meta
+    return TimeHistory.from_channels(t, {"y_collar": y, "theta_collar": th},
+                                     {"y_collar": "m", "theta_collar": "rad"}, md)  # fmt: skip
+
+
+def _file_bytes(rec, name, tmp_path) -> bytes:
+    from solver.signals import write_time_history
+
+    return write_time_history(tmp_path / name, rec).read_bytes()
+
+
+class _FakeSession:
+    """What the upload panel reads of a session (no browser, work done in place)."""
+
+    def __init__(self):
+        self.errors, self.id, self.client = [], 1, MagicMock()
+        self.s = MagicMock()
+        self.s.plot_queue.submit = lambda owner, job, delay_s=0.0: job()
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".csv"])
+def test_an_uploaded_sine_gives_a_labelled_peak_at_its_frequency_and_amplitude(tmp_path, suffix):
+    from explorer import upload
+    from explorer.linear_panels import PlotPanel, UploadUI
+
+    f0, amp = 16.3, 5e-6  # between bins of the 0.1 Hz resolution
+    data = _file_bytes(_sine_record(f0, amp), f"run{suffix}", tmp_path)
+    gui = MagicMock()
+    ui = UploadUI(gui, _FakeSession(), lambda g, name: PlotPanel(g, name, deliver=print))
+    gui.add_dropdown.return_value.value = "y_collar"
+    gui.add_text.return_value.value = ""  # excitations from the file's metadata
+    ui.receive(f"some/dir/run{suffix}", data, wait=True)
+    assert not ui.errors and ui.record.source == f"run{suffix}"
+    a = ui.analysis
+    res = a.result
+    assert a.spectrum.meta["resolution_hz"] == pytest.approx(0.1)
+    f, a_si, label = upload.nearest_peak(res, f0)
+    assert abs(f - f0) <= 0.1 and label == "axial"  # within the resolution, named
+    assert a_si == pytest.approx(amp, rel=2e-3)  # flat-top window + kernel fit
+    peaks = a.spectrum.trace("peaks")  # the figure shows it in µm, labelled
+    k = int(np.argmin(abs(peaks.x - f0)))
+    assert peaks.y[k] == pytest.approx(amp * 1e6, rel=2e-3) and peaks.text[k].startswith("axial")
+    assert any(x.text == "axial" and abs(x.x - f0) <= 0.1 for x in a.spectrum.annotations)
+    assert "| axial |" in ui.status.content.replace("  ", " ") or "axial" in a.table_md
+    # the spectrogram's strongest cell is at f0 in every segment
+    sg = a.spectrogram.heatmap
+    cols = np.argmax(sg.z, axis=1)
+    res_sg = a.spectrogram.meta["resolution_hz"]
+    assert np.all(np.abs(sg.x[cols] - f0) <= 0.5 * res_sg + 1e-9) and sg.z.max() == 0.0
+    # given excitations win over the metadata; a bad one is named
+    b = upload.analyse(ui.record, "theta_collar", upload.parse_excitations("unbalance=60"))
+    with pytest.raises(ValueError, match="not a frequency in Hz: 'axial=16 Hz'"):
+        upload.parse_excitations("axial=16 Hz, unbalance=60")
+    assert upload.nearest_peak(b.result, 60.0)[2] == "unbalance"
+    assert b.spectrum.trace("peaks").y.max() == pytest.approx(2.0, rel=2e-3)  # µrad
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "expect"),
+    [
+        ("notes.txt", b"hello", "notes.txt: unknown file type '.txt'"),
+        ("empty.csv", b"", "empty.csv: the file is empty"),
+        ("junk.npz", b"PK\x03\x04 not really a zip", "junk.npz: not a readable .npz archive"),
+        ("gap.csv", None, "gap.csv: time_s: not uniformly sampled"),
+        ("units.csv", None, "units.csv: channel 'y_collar': unit 'um' is not an SI unit"),
+    ],
+)
+def test_a_bad_upload_gives_a_notice_naming_the_file_and_the_problem(name, content, expect):
+    from explorer.linear_panels import PlotPanel, UploadUI
+
+    if content is None:
+        t = np.arange(50) * 1e-3
+        if name == "gap.csv":
+            t[20:] += 1e-3  # one step twice as long
+        unit = "m" if name == "gap.csv" else "um"
+        rows = "\n".join(f"{ti:.17g},{np.sin(ti):.17g}" for ti in t)
+        head = f"# ssv-time-history 1\n# metadata: {{}}\n# units: s,{unit}\n# time_s,y_collar\n"
+        content = (head + rows + "\n").encode()
+    sess = _FakeSession()
+    ui = UploadUI(MagicMock(), sess, lambda g, n: PlotPanel(g, n, deliver=print))
+    ui.receive(name, content, wait=True)
+    assert ui.record is None and len(ui.errors) == 1 and ui.errors[0].startswith(expect)
+    title, msg = sess.client.add_notification.call_args.args[:2]
+    assert title == "Upload failed" and msg == ui.errors[0]
+    assert sess.client.add_notification.call_args.kwargs["color"] == "red"
+
+
+def test_the_axial_frf_peaks_at_the_axial_mode_of_the_coupled_point():
+    """Direct harmonic solve vs eigenvalues: the receptance |y/F_y| peaks where the axial
+    mode's eigenvalue says, ω_n sqrt(1 − 2h²) (ω_n = |λ|), for the coupled W501D point."""
+    from explorer import compute, figures
+    from solver.paths import default_model_path
+
+    am = compute.load_app_model(default_model_path())
+    p = compute.compute_point(am, -100e3, am.rotor.speed_rad_s)
+    r = compute.compute_axial_frf(am, p)
+    lam = p.modes.eigenvalues[p.axial_mode]
+    h = p.modes.h[p.axial_mode]
+    f_peak = abs(lam) / (2 * math.pi) * math.sqrt(max(1 - 2 * h * h, 0.0))
+    got = r.freq_hz[np.argmax(np.abs(r.h[0]))]
+    assert got == pytest.approx(f_peak, rel=0.03) and r.axial_mode_hz == pytest.approx(
+        p.modes.frequency_hz[p.axial_mode]
+    )
+    spec = figures.frf_figure(r, r.axial_mode_hz, labels=r.labels)
+    np.testing.assert_allclose(spec.trace(r.labels[0]).y, np.abs(r.h[0]))
+
+
+def test_a_load_change_shows_a_surrogate_preview_then_the_reynolds_point(tmp_path):
+    """With the Reynolds film asked for, the tab first shows the surrogate's point (busy
+    still shown), then the Reynolds point replaces it; the preview agrees with Reynolds to
+    the surrogate's accuracy (an independent solve of the film)."""
+    from explorer import compute
+    from explorer.app import ExplorerApp
+    from explorer.jobs import PointKey
+    from solver.paths import default_model_path
+
+    app = ExplorerApp(default_model_path(), port=0, export_dir=tmp_path, sweep_points=0,
+                      campbell_speeds=0)  # fmt: skip
+    try:
+        fast = compute.fast_force_model(app.am, "reynolds")
+        assert fast in compute.FAST_FORCE_MODELS
+        s = app.open_session()
+        assert s.wait_idle(180) and s.shown.key.force_model == "reynolds"
+        seen, real = [], s._apply
+
+        def spy(res, preview=False):
+            seen.append((res.key.force_model, preview))
+            real(res, preview)
+
+        s._apply = spy
+        applied = s.applied
+        s.set_load_kn(-120.0)
+        assert "computing -120 kN" in s.status_md  # busy at once, before any computation
+        assert s.wait_idle(180)
+        assert seen == [(fast, True), ("reynolds", False)]
+        assert s.previews == 1 and s.applied == applied + 1 and not s.busy
+        pre = app.cache.get(PointKey.make(-120e3, s.speed_rad_s, fast)).point
+        p = s.point
+        assert p.load_n == -120e3 and s.shown.key.force_model == "reynolds"
+        assert pre.y_m == pytest.approx(p.y_m, abs=2e-8)  # collar position, ~93 µm
+        f_pre, f = pre.modes.frequency_hz[pre.axial_mode], p.modes.frequency_hz[p.axial_mode]
+        assert f_pre == pytest.approx(f, rel=2e-3)
+    finally:
+        app.stop()

@@ -16,6 +16,7 @@ import math
 from solver.cli.common import add_output_args, emit_json, format_table, plot_dir
 from solver.model.tomlread import ModelError
 from solver.signals.intermod import label_spectrum
+from solver.signals.intermod import parse_excitations as _parse_excitations
 from solver.signals.peaks import spectrum_peaks
 from solver.signals.records import read_time_history
 from solver.signals.spectrum import amplitude_spectrum
@@ -23,21 +24,12 @@ from solver.signals.windows import WINDOWS
 
 
 def parse_excitations(text: str) -> dict[str, float]:
-    """``16,60`` -> ``{f1: 16, f2: 60}``; ``axial=16,unbalance=60`` -> named."""
-    out: dict[str, float] = {}
-    for i, item in enumerate(p.strip() for p in text.split(",")):
-        name, _, value = item.rpartition("=")
-        name = name.strip() or f"f{i + 1}"
-        try:
-            f = float(value)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a frequency in Hz: {item!r}") from None
-        if not (math.isfinite(f) and f > 0):
-            raise argparse.ArgumentTypeError(f"frequency must be positive: {item!r}")
-        if name in out:
-            raise argparse.ArgumentTypeError(f"excitation {name!r} given twice")
-        out[name] = f
-    return out
+    """``16,60`` -> ``{f1: 16, f2: 60}``; ``axial=16,unbalance=60`` -> named
+    (:func:`solver.signals.parse_excitations`, as an argparse type)."""
+    try:
+        return _parse_excitations(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _dash(v: object) -> object:

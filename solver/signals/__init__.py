@@ -13,6 +13,7 @@ from solver.signals.intermod import (
     combinations,
     label_frequencies,
     label_spectrum,
+    parse_excitations,
 )
 from solver.signals.peaks import Peaks, find_peaks, interpolate_peaks, spectrum_peaks
 from solver.signals.records import (
@@ -26,6 +27,7 @@ from solver.signals.spectrum import Spectrum, amplitude_spectrum, noise_floor
 from solver.signals.windows import WINDOWS, Window, get_window
 
 __all__ = [
+    "parse_excitations",
     "FRF",
     "SI_UNITS",
     "WINDOWS",

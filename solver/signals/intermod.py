@@ -322,3 +322,24 @@ def label_spectrum(
         max_denominator=max_denominator,
         n_candidates=len(combinations(excitation_hz, max_order, max_denominator)),
     )
+
+
+def parse_excitations(text: str) -> dict[str, float]:
+    """Excitation frequencies written ``16,60`` (unnamed: ``f1, f2 …``) or
+    ``axial=16,unbalance=60`` (Hz) → ``{name: Hz}``; ``ValueError`` naming the bad item
+    (not a number, not positive and finite, a name given twice). The syntax of
+    ``ssv spectrum --excitation-hz`` and of the explorer's "Your data" panel."""
+    out: dict[str, float] = {}
+    for i, item in enumerate(p.strip() for p in text.split(",")):
+        name, _, value = item.rpartition("=")
+        name = name.strip() or f"f{i + 1}"
+        try:
+            f = float(value)
+        except ValueError:
+            raise ValueError(f"not a frequency in Hz: {item!r}") from None
+        if not (math.isfinite(f) and f > 0):
+            raise ValueError(f"frequency must be positive: {item!r}")
+        if name in out:
+            raise ValueError(f"excitation {name!r} given twice")
+        out[name] = f
+    return out
