@@ -27,7 +27,7 @@ DOCUMENTED_EXIT = {"thrust-calibration": 1}
 THRUST_CALIBRATION_MISS = "axial damped frequency at -200 kN"
 #: examples that take ~5 s or more each on the 2-core CI machine (`pytest --durations`)
 SLOW_PYTHON = {0, 1}  # Campbell + 500-speed unbalance sweep; coupled load sweep
-SLOW_CLI = ("unbalance", "frf --in w@BRG1", "thrust-calibration", "load-sweep")  # line starts
+SLOW_CLI = ("unbalance", "frf --in w@BRG1", "thrust-calibration", "load-sweep", "simulate")
 
 
 def test_readme_has_examples():
