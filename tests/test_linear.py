@@ -125,6 +125,23 @@ def test_mac_properties_and_tracking():
     assert vals[1].min() > 0.95
 
 
+def test_a_degenerate_pair_changing_basis_keeps_its_tracks():
+    """Planar (u, w) at 0 rpm → circular whirl (u ∓ i w)/√2 when spinning: every pairwise
+    MAC is 1/2 — a hair below the threshold here — but each circular shape lies in the
+    pair's span, so both tracks continue; a shape outside the span still opens a new one."""
+    n = 12
+    u, w, other = np.eye(n)[0], np.eye(n)[1], np.eye(n)[5]
+    d = 1e-2 * np.eye(n)[7]  # a little of another DOF: every pairwise MAC 0.49995 < 0.5
+    back = (u - 1j * w) / np.sqrt(2) + d
+    fwd = (u + 1j * w) / np.sqrt(2) + 1j * d
+    assert mac(np.array([back, fwd]), np.array([u, w])).max() < 0.5
+    idx, vals = track([np.array([u, w]), np.array([back, fwd])], 2)
+    assert idx.shape == (2, 2) and (idx[1] >= 0).all()  # no track closed, none opened
+    assert sorted(idx[1]) == [0, 1] and vals[1].min() > 0.99
+    idx, _ = track([np.array([u, w]), np.array([back, other])], 2)
+    assert idx.shape[1] == 3  # the unrelated shape opens its own track; one pair track closes
+
+
 def test_speed_outside_bearing_table_is_an_error():
     m = load_rotor(ASSETS / "examples" / "two_disk")  # bearing tables 0 .. 6000 rpm
     # the message names the bearing, the speed asked for and the table's range

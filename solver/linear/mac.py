@@ -34,6 +34,26 @@ def match_modes(prev: np.ndarray, new: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 MAC_MIN = 0.5  # a track continues only through a shape this similar; otherwise it closes
+#: tracks whose previous shapes share at least this MAC with a new shape form its group
+GROUP_MAC = 0.25
+
+
+def _group_mac(prev: np.ndarray, mac_col: np.ndarray, r: int, shape: np.ndarray) -> float:
+    """Subspace MAC of ``shape`` against the span of the previous shapes of its group: the
+    tracks (row ``r`` among them) whose MAC with ``shape`` is ≥ :data:`GROUP_MAC`.
+
+    A degenerate pair has no preferred basis: at 0 rpm an isotropic rotor's pair is two
+    planar modes (u, w), any rotation of them as valid; spinning splits it into backward
+    and forward whirl ``(u ∓ i w)/√2``, whose MAC with either planar mode is exactly 1/2 —
+    on the threshold, so an eigen-solver's rounding would open and close tracks at random.
+    Each circular mode lies entirely in the pair's span (subspace MAC 1): the track
+    continues. ``‖Qᴴ s‖² / ‖s‖²`` with ``Q`` an orthonormal basis of the group's shapes."""
+    group = np.flatnonzero(mac_col >= GROUP_MAC)
+    if group.size < 2 or r not in group:
+        return 0.0
+    Q, _ = np.linalg.qr(prev[group].T)
+    den = float(np.vdot(shape, shape).real)
+    return float(np.sum(np.abs(Q.conj().T @ shape) ** 2) / den) if den > 0 else 0.0
 
 
 def track(
@@ -44,7 +64,9 @@ def track(
     At every step the open tracks are matched one-to-one to the new shapes by MAC (optimal
     assignment against each track's previous shape, so tracks follow shapes that evolve
     slowly across frequency crossings). A track whose best partner has MAC < ``mac_min``
-    closes (its mode left the computed set, e.g. became overdamped); a shape among the
+    closes (its mode left the computed set, e.g. became overdamped) — unless the new shape
+    lies in the span of its group of previous shapes (:func:`_group_mac`: a degenerate pair
+    changing basis, planar at 0 rpm to circular whirl); a shape among the
     first ``n_open`` of its step that continues no track opens a new one (a mode that
     appears along the sweep). Step 0 opens its first ``n_open`` shapes in order.
 
@@ -64,9 +86,13 @@ def track(
             ids = list(open_tracks)
             M = mac(np.array([open_tracks[t] for t in ids]), cand)
             rows, cs = linear_sum_assignment(-M)
+            prev = np.array([open_tracks[t] for t in ids])
             for r, c in zip(rows, cs, strict=True):
-                if M[r, c] >= mac_min:
-                    matched[ids[r]] = (int(c), float(M[r, c]))
+                v = float(M[r, c])
+                if v < mac_min and v >= GROUP_MAC:
+                    v = max(v, _group_mac(prev, M[:, c], r, cand[c]))
+                if v >= mac_min:
+                    matched[ids[r]] = (int(c), v)
                     taken[c] = True
         for t in list(open_tracks):
             if t in matched:
