@@ -6,7 +6,11 @@ Cost: medians over ``--repeats`` timings of ``AnnForceModel.evaluate`` (the whol
 call: domain checks, learnt film, ForceBatch) for one state and for batches of 10 000
 states, with and without the analytic Jacobian, and of the bare fused numpy forward pass of
 one state; wall time and CPU time (``time.process_time``; the machines are shared).
-Targets (issue 10): <= 50 µs per single state, <= 2 µs per state in batches of 10 000.
+Targets (issue 10): <= 50 µs per single state, <= 2 µs per state in batches of 10 000;
+one state with the Jacobian (the implicit integrators' call, every other step) <= 60 µs
+(the fused forward-mode path, :meth:`AnnForceModel._one_jacobian`). ``--baseline OLD.py``
+times a copy of an earlier ``solver/forces/ann.py`` (its ``evaluate``) in the same run,
+interleaved, for a before/after ratio on a shared machine.
 
 Accuracy (``--accuracy``, an ``ssv dataset`` file of Reynolds states, e.g. the uniform
 ``random:N`` test set of docs/ann.md): per output, the error relative to that output's
@@ -40,6 +44,7 @@ from solver.paths import default_model_path  # noqa: E402
 from solver.thrust import load_thrust_bearing  # noqa: E402
 
 BATCH = 10_000
+SMALL = 8  # a small batch with the Jacobian (per-net reverse sweeps)
 Y_ENDS_M = 130e-6  # the reference's weak zone: |y| beyond this
 
 
@@ -66,8 +71,16 @@ def states_in_domain(model, n: int, seed: int = 0) -> np.ndarray:
     return np.concatenate(out)[:n]
 
 
-def cost_rows(model, speed: float, repeats: int) -> list[list]:
-    one = states_in_domain(model, 1)
+def ok_states(model, n: int, speed: float, seed: int = 0) -> np.ndarray:
+    """n states inside the domain whose learnt film does not fail (the common case: a
+    film failure costs a second, per-row pass)."""
+    q = states_in_domain(model, 4 * n + 8, seed)
+    return q[model.evaluate(q, speed).ok][:n]
+
+
+def cost_rows(model, speed: float, repeats: int, baseline=None) -> list[list]:
+    one = ok_states(model, 1, speed)
+    small = ok_states(model, SMALL, speed, seed=2)
     batch = states_in_domain(model, BATCH, seed=1)
     f1 = model.coords.features(model._inputs(one, speed))[0]
     rows = []
@@ -80,6 +93,12 @@ def cost_rows(model, speed: float, repeats: int) -> list[list]:
             1000,
             1,
         ),
+        (
+            f"evaluate + Jacobian, batch of {SMALL}",
+            lambda: model.evaluate(small, speed, jacobian=True),
+            200,
+            SMALL,
+        ),
         (f"evaluate, batch of {BATCH}", lambda: model.evaluate(batch, speed), 3, BATCH),
         (
             f"evaluate + Jacobian, batch of {BATCH}",
@@ -90,7 +109,34 @@ def cost_rows(model, speed: float, repeats: int) -> list[list]:
     ):
         t, c = _median_time(fn, number, repeats)
         rows.append([label, t * 1e6 / per, c * 1e6 / per, t * 1e3])
+    if baseline is not None:  # the earlier implementation's evaluate, interleaved
+        new, old = type(model).evaluate, baseline.AnnForceModel.evaluate
+        times = {"new": ([], []), "baseline": ([], [])}
+        for _ in range(repeats):
+            for key, ev in (("new", new), ("baseline", old)):
+                for k, jac in enumerate((False, True)):
+                    c0 = time.process_time()
+                    for _ in range(1000):
+                        ev(model, one, speed, jacobian=jac)
+                    times[key][k].append((time.process_time() - c0) * 1e3)
+        for key, (f_only, with_j) in times.items():
+            for label, ts in (("", f_only), (" + Jacobian", with_j)):
+                c = statistics.median(ts)
+                rows.append([f"{key} evaluate{label}, 1 state (interleaved)", float("nan"),
+                             c, float("nan")])  # fmt: skip
     return rows
+
+
+def load_baseline(path: Path):
+    """An earlier copy of ``solver/forces/ann.py`` as a module (its ``evaluate`` runs on
+    this model's nets: the methods it calls by name are the current ones)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("ann_baseline", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["ann_baseline"] = mod  # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def accuracy(model, test_path: Path, spec) -> tuple[list[list], dict]:
@@ -198,6 +244,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--no-cost", action="store_true", help="skip the timings")
     p.add_argument(
+        "--baseline",
+        type=Path,
+        default=None,
+        metavar="OLD.py",
+        help="an earlier solver/forces/ann.py to time in the same run",
+    )
+    p.add_argument(
         "--statics", action="store_true", help="S-curve and axial frequency against Reynolds"
     )
     args = p.parse_args(argv)
@@ -217,7 +270,12 @@ def main(argv: list[str] | None = None) -> int:
         print(
             format_table(
                 ["call", "µs per state (wall)", "µs per state (CPU)", "ms per call"],
-                cost_rows(model, speed, args.repeats),
+                cost_rows(
+                    model,
+                    speed,
+                    args.repeats,
+                    None if args.baseline is None else load_baseline(args.baseline),
+                ),
                 floatfmt=".3g",
             )
         )

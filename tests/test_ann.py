@@ -17,7 +17,7 @@ import pytest
 
 from solver.cli.main import main as ssv
 from solver.doe.dataset import Dataset, file_sha256, solver_settings, write_dataset
-from solver.forces import BarrelDomain, fd_jacobian, fd_steps, make_force_model
+from solver.forces import BarrelDomain, ann, fd_jacobian, fd_steps, make_force_model
 from solver.forces.ann import (
     SIDECAR_KEYS,
     STAGES,
@@ -194,12 +194,20 @@ def test_rate_and_tilt_parts_vanish_at_their_reference_points():
     assert np.abs(b.evaluate(moving, SPEED).forces - a.evaluate(moving, SPEED).forces).min() > 0
 
 
-def test_fused_single_state_net_equals_the_per_net_path():
+def test_fused_single_state_net_equals_the_per_net_path(monkeypatch):
     m = random_model()
     assert m.fused is not None
     assert m.fused.n_inputs == 6 and m.fused.n_outputs == 4 * (1 + 2 + 3)  # line, 2 + 3 gates
     q = inside_states(12, seed=6, frac=0.95)
-    batch = m.evaluate(q, SPEED, jacobian=True)  # per net (12 rows)
+    small = m.evaluate(q, SPEED, jacobian=True)  # the fused net in forward mode (12 rows)
+    with monkeypatch.context() as mp:
+        mp.setattr(ann, "SMALL_JACOBIAN_ROWS", 0)
+        batch = m.evaluate(q, SPEED, jacobian=True)  # per net, reverse sweeps
+    np.testing.assert_array_equal(small.codes, batch.codes)
+    np.testing.assert_allclose(small.forces, batch.forces, rtol=1e-12)
+    np.testing.assert_allclose(small.min_film_m, batch.min_film_m, rtol=1e-12)
+    scale = np.abs(batch.jacobian).max(axis=2, keepdims=True)  # per state and force
+    assert (np.abs(small.jacobian - batch.jacobian) <= 1e-10 * scale).all()
     for i in range(len(q)):
         one = m.evaluate(q[i], SPEED, jacobian=True)  # the fused net
         np.testing.assert_allclose(one.forces[0], batch.forces[i], rtol=1e-12)
@@ -468,6 +476,46 @@ def test_shipped_net_matches_fresh_reynolds_states():
     pm = np.array([q[i] + [dy, 0, 0, 0, 0, 0], q[i] - [dy, 0, 0, 0, 0, 0]])
     k_ref = -np.diff(evaluate_many(SPEC, pm, SPEED).forces[::-1, 0])[0] / (2 * dy)
     assert abs(-fb.jacobian[i, 0, 0] / k_ref - 1) < 0.03
+
+
+def test_shipped_net_single_state_jacobian_equals_finite_differences(monkeypatch):
+    """The single-state forward-mode Jacobian (the integrators' call: one state, every
+    other step) of the shipped net against central differences of its forces, which
+    converge as step² (a dropped product-rule or chain-rule term is off by O(1)), and
+    against the per-net reverse sweep of the batched path."""
+    m = make_force_model("ann", SPEC)
+    q = np.array(
+        [
+            [3.3e-6, 0.0, 0.0, 0.0, 0.0, 0.0],  # at rest: line net only (gates zero)
+            [101.7e-6, 1e-4, 0.0, 0.0, 0.0, 0.0],
+            [-40e-6, 2e-5, 3e-5, -0.02, 0.03, -0.02],
+            [110e-6, -3e-5, 0.0, 0.0, 0.05, 0.0],
+            [-120e-6, 4e-5, -6e-5, 0.08, -0.04, 0.06],
+        ]
+    )
+    with monkeypatch.context() as mp:
+        mp.setattr(ann, "SMALL_JACOBIAN_ROWS", 0)
+        batch = m.evaluate(q, SPEED, jacobian=True)  # per net, reverse sweeps
+    small = m.evaluate(q, SPEED, jacobian=True)  # the fused net in forward mode (5 rows)
+    assert batch.ok.all() and small.ok.all()
+    scale = np.abs(batch.jacobian).max(axis=2, keepdims=True)
+    assert (np.abs(small.jacobian - batch.jacobian) <= 1e-10 * scale).all()
+    steps = fd_steps(SPEC.collar_outer_radius_m) / 10
+    J1, codes, _ = fd_jacobian(m, q, SPEED, steps)
+    J2 = fd_jacobian(m, q, SPEED, 2 * steps)[0]
+    assert (codes == OK).all()
+    for i in range(len(q)):
+        one = m.evaluate(q[i], SPEED, jacobian=True)  # the fused forward-mode path
+        J = one.jacobian[0]
+        scale = np.abs(J1[i]).max(axis=1, keepdims=True)  # per force
+        dev = np.abs(J - batch.jacobian[i]) / scale
+        assert dev.max() < 1e-10, (i, dev.max())
+        np.testing.assert_allclose(one.forces[0], batch.forces[i], rtol=1e-12)
+        e1, e2 = np.abs(J - J1[i]) / scale, np.abs(J - J2[i]) / scale
+        # 3e-7 .. 8e-5 of each force's largest entry (the last state, near the wall and
+        # fast, is the most curved), a quarter of that at half the step
+        assert e1.max() < 3e-4, (i, e1.max())
+        assert 3.5 < e2.max() / e1.max() < 4.5, (i, e1.max(), e2.max())
 
 
 def test_shipped_net_flags_fresh_film_failures():

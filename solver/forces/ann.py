@@ -41,9 +41,13 @@ Inference is plain numpy from exported weights (torch is needed only to train th
 :mod:`solver.forces.ann_train`, ``ssv train``). The scalings are folded into the first and
 last layers. One state goes through the three nets fused into one block-diagonal net (one
 matrix–vector product per layer, :attr:`AnnForceModel.fused`); batches through each net,
-in float32 from :data:`FLOAT32_ROWS` rows without Jacobian. The Jacobian is analytic: the
-reverse accumulation ``∂o/∂f = W_L D_{L−1} … D₁ W₁`` (``D_k = diag(1 − a_k²)``) of each
-net, the gates' product rule, then the film coordinates' and ``w``'s chain rule.
+in float32 from :data:`FLOAT32_ROWS` rows without Jacobian. The Jacobian is analytic: for
+one state, forward mode through the fused net (the value and its six tangents as the rows
+of one (7, n) array, one product per layer, the film coordinates' derivatives in the seed,
+:meth:`AnnForceModel._one_jacobian`; batches of fewer than :data:`SMALL_JACOBIAN_ROWS`
+states the same, all their rows in one product per layer); for larger batches, the reverse
+accumulation ``∂o/∂f = W_L D_{L−1} … D₁ W₁`` (``D_k = diag(1 − a_k²)``) of each net; then
+the gates' product rule and ``w``'s chain rule.
 
 Files (``docs/ann.md``): ``NAME.npz`` holds ``line_W0, line_b0, …, static_W0, …,
 rate_W0, …`` (float64, ``W_k`` of shape (out, in), torch's layout); the sidecar
@@ -86,16 +90,25 @@ SIDECAR_KEYS = (
     "training", "mse", "mse_units", "command", "dataset_command", "architecture", "weights",
 )  # fmt: skip
 #: Batches at least this large pin BLAS to one thread (multi-threaded OpenBLAS on the
-#: (N, 60) x (60, 60) products was 2.7x slower on the shared 2-core machines, benchmarks/ann.py);
-#: smaller ones never start BLAS threads and skip the pinning's ctypes calls.
+#: (N, 60) x (60, 60) products was 2.7x slower on the shared 2-core machines, benchmarks/ann.py),
+#: and so do batches of more than one state with the Jacobian (the forward mode's
+#: (7 N, 108) x (108, 108) products); the others never start BLAS threads and skip the
+#: pinning's ctypes calls.
 PIN_BLAS_ROWS = 64
 #: Batches at least this large (without Jacobian; not the finite-difference stencils of a
 #: few states) run the nets in float32 (the gates, the film coordinates and the output
 #: transform stay float64): 2x faster on 10 000 states.
 FLOAT32_ROWS = 1024
+#: Batches with the Jacobian of fewer rows than this go through the fused net in forward
+#: mode like one state (:meth:`AnnForceModel._small_jacobian`: the per-net reverse sweeps'
+#: fixed cost dominates there); larger ones through each net's reverse sweep.
+SMALL_JACOBIAN_ROWS = 64
 #: Relative slack of the training-range check (a state on the boundary of the training
 #: ranges, read back through a decimal JSON, is inside).
 RANGE_RTOL = 1e-9
+#: The pre-activation of the constant unit of the single-state Jacobian's layers:
+#: ``tanh(40.0) == 1.0`` exactly in float64 (:meth:`AnnForceModel._tangent_layers`).
+ONE_Z = 40.0
 
 
 #: ``g = T(F)``: the quantity the net learns per output, and ``dF/dg`` for the Jacobian.
@@ -542,6 +555,7 @@ class AnnForceModel:
         object.__setattr__(self, "_gidx", np.array(gidx, int))
         object.__setattr__(self, "_ginv", ginv)
         object.__setattr__(self, "_fused", self._fuse(d))
+        object.__setattr__(self, "_tangent", self._tangent_layers(d))
         span = self.x_hi - self.x_lo
         object.__setattr__(self, "_lo", self.x_lo - RANGE_RTOL * span)
         object.__setattr__(self, "_hi", self.x_hi + RANGE_RTOL * span)
@@ -572,6 +586,48 @@ class AnnForceModel:
             ws.append(W)
             bs.append(np.concatenate([net.biases[layer] for net in nets]))
         return Network(tuple(ws), tuple(bs))
+
+    def _tangent_layers(self, d: int) -> dict[str, Any] | None:
+        """The fused net laid out for the single-state forward-mode Jacobian
+        (:meth:`_one_jacobian`): the first layer's transposed weights with its bias as a
+        last row (the seed carries a 1 there), the later layers' transposed weights and
+        biases, the seed template and the gate columns with a leading null gate (the base
+        block, whose multiplier 1 does not depend on the state)."""
+        net = self._fused
+        if net is None:
+            return None
+        gates = np.concatenate([[0], self._gidx])
+        seed = np.zeros((1 + len(STATE), d + 1))
+        seed[0, d] = 1.0  # the value row meets the bias row of the first layer
+        for i in range(3, len(STATE)):  # the rates are their own features
+            seed[1 + i, i] = 1.0
+        # Each layer's bias rides in its product: the input carries a constant 1 (the seed's
+        # last column, tangent 0) and each hidden layer a constant unit, tanh(ONE_Z) = 1.0
+        # exactly in float64, whose outgoing weights are the next layer's biases (its
+        # tangent stays 0): no bias additions between the products.
+        layers = []
+        for k, (w, b) in enumerate(zip(net.weights, net.biases, strict=True)):
+            hidden = k < len(net.weights) - 1
+            wt = np.zeros((w.shape[1] + 1, w.shape[0] + hidden))
+            wt[:-1, : w.shape[0]] = w.T
+            wt[-1, : w.shape[0]] = b
+            if hidden:
+                wt[-1, -1] = ONE_Z
+            layers.append(wt)
+        return {
+            "w0": layers[0],
+            "layers": tuple(layers[1:]),
+            "seed": seed,
+            "scale": self.output_scale.tolist() if self.output_transform == "asinh" else None,
+            # the null gate (column 0, multiplier 0) and the gates: a slice when they are
+            # consecutive (they are: 1..5), cheaper than a fancy index
+            "gates": slice(0, gates[-1] + 1) if (gates == np.arange(gates.size)).all() else gates,
+            "ginv": np.concatenate([[0.0], self._ginv]),
+            "blocks": 1 + self._gidx.size,
+            # (4 B·4, B): times z, the (4 B, 4) matrix that sums the blocks weighted by z
+            "kron": np.einsum("bc,kl->bklc", np.eye(1 + self._gidx.size),
+                              np.eye(len(LEARNT))).reshape(-1, 1 + self._gidx.size),
+        }  # fmt: skip
 
     @property
     def fused(self) -> Network | None:
@@ -657,18 +713,25 @@ class AnnForceModel:
         ``∂F/∂state`` (N, 3, 6)."""
         q = as_states(states)
         n = q.shape[0]
-        if n == 1 and not jacobian and self._fused is not None and self._inside(q, speed_rad_s):
+        if n == 1 and self._fused is not None and self._inside(q, speed_rad_s):
             # one state inside the domain: the single-state budget (no per-row bookkeeping)
-            F, h = self._one(self._inputs(q, speed_rad_s)[0])
+            x1 = self._inputs(q, speed_rad_s)[0]
+            if jacobian:
+                F, h, J1 = self._one_jacobian(x1)
+                J1 = J1[None]
+            else:
+                (F, h), J1 = self._one(x1), None
             if h > self.failure_film_m:
                 return ForceBatch(F[None, :], np.zeros(1, np.int8), ("",), {"evaluations": 1},
-                                  None, np.array([h]))  # fmt: skip
+                                  J1, np.array([h]))  # fmt: skip
         codes, msgs = self.check(q, speed_rad_s)
         x = self._inputs(q, speed_rad_s)
         if codes.any():  # the nets see only states inside (film coordinates are finite)
             x = x.copy()
             x[codes != OK] = 0.0
-        if n >= PIN_BLAS_ROWS:
+        if n >= PIN_BLAS_ROWS or (jacobian and n > 1 and self._fused is not None):
+            # (the forward-mode products of a few states, (7 N, 108) x (108, 108), do start
+            # BLAS threads: 5-7x the CPU time on the shared 2-core machines)
             with single_thread_blas():
                 F, h, J = self._run(x, jacobian)
         else:
@@ -750,6 +813,8 @@ class AnnForceModel:
     def _run(self, x: np.ndarray, jacobian: bool):
         if x.shape[0] == 1 and self._fused is not None:
             return self._run_one(x, jacobian)
+        if jacobian and x.shape[0] < SMALL_JACOBIAN_ROWS and self._fused is not None:
+            return self._small_jacobian(x)
         f = self.coords.features(x)
         J = None
         if jacobian:
@@ -794,6 +859,105 @@ class AnnForceModel:
             F = g[:3].copy()
         F /= w
         return F, self.failure_film_m * math.exp(g[3])
+
+    def _one_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """Forces (3,), the learnt film and ``∂F/∂state`` (3, 6) of one state (d,) through
+        the fused net in forward mode, in as few numpy calls as the budget allows.
+
+        The state's value and its six tangents travel together as the rows of one (7, n)
+        array ``A`` (row 0 the value, row 1 + i its derivative in ``q_i``), seeded with the
+        features and their exact derivatives ``∂f/∂q`` (the film coordinates' chain rule
+        is in the seed). Through a tanh layer ``a = tanh(z)`` the value row becomes ``a``
+        and the tangent rows are scaled by ``1 − a²``; a linear layer is one product
+        ``A Wᵀ`` (the bias added to the value row): for the 6 inputs and the 24 outputs of
+        the fused net, forward mode is one (7, n) × (n, m) product per layer, with no
+        per-output reverse sweep. The gates follow the product rule: with the multipliers
+        ``z = (1, f_gates / a)`` and the blocks ``O_b`` of four outputs,
+        ``g = Σ_b z_b O_b`` and ``∂g/∂q_i = Σ_b z_b ∂O_b/∂q_i + Σ_b (∂z_b/∂q_i) O_b``;
+        then ``F = T⁻¹(g)/w(y)`` with ``∂F = T⁻¹′ ∂g / w − F (w′/w) e_y``. The same numbers
+        as :meth:`_run` to rounding (a test)."""
+        c, t = self.coords, self._tangent
+        H, R = c.half_clearance_m, c.collar_radius_m
+        y, th, ps = x[:3].tolist()
+        dd = H * H - y * y
+        sc = R * H / dd
+        ds = 2.0 * R * H * y / (dd * dd)
+        S = t["seed"].copy()  # (7, d + 1): [f, 1] and ∂f/∂q (the speed row of q is absent)
+        S[0, :-1] = x
+        S[0, 0] = math.log((H + y) / (H - y))
+        S[0, 1] = th * sc
+        S[0, 2] = ps * sc
+        S[1, 0] = 2.0 * H / dd  # ∂ζ/∂y
+        S[1, 1] = th * ds  # ∂τ/∂y
+        S[1, 2] = ps * ds
+        S[2, 1] = sc  # ∂τ_θ/∂θ
+        S[3, 2] = sc  # ∂τ_ψ/∂ψ
+        A = S @ t["w0"]
+        for wt in t["layers"]:
+            a = A[0]
+            np.tanh(a, out=a)
+            A[1:] *= 1.0 - a * a
+            A = A @ wt
+        Z = S[:, t["gates"]] * t["ginv"]  # z (row 0) and ∂z/∂q (rows 1..6)
+        Z[0, 0] = 1.0
+        P = A @ (t["kron"] @ Z[0]).reshape(A.shape[1], len(LEARNT))  # g, Σ_b z_b ∂O_b/∂q
+        P[1:] += Z[1:] @ A[0].reshape(t["blocks"], len(LEARNT))  # the gates' product rule
+        g = P[0].tolist()
+        w = (dd / (H * H)) ** 2
+        if self.output_transform == "asinh":
+            cs = t["scale"]
+            F = [math.sinh(g[k]) * cs[k] / w for k in range(3)]
+            dG = [math.cosh(g[k]) * cs[k] / w for k in range(3)]
+        else:
+            F = g[:3]
+            F = [F[k] / w for k in range(3)]
+            dG = [1.0 / w] * 3
+        J = P[1:, :3].T * np.array([[dG[0]], [dG[1]], [dG[2]]])  # (3, 6), a new array
+        ky = 4.0 * y / dd  # −w′/w
+        J[:, 0] += [F[0] * ky, F[1] * ky, F[2] * ky]
+        return np.array(F), self.failure_film_m * math.exp(g[3]), J
+
+    def _small_jacobian(self, x: np.ndarray):
+        """Forces (N, 3), the learnt films (N,) and ``∂F/∂state`` (N, 3, 6) of a few states
+        (N, d) (rows inside the domain): :meth:`_one_jacobian` for N states at once, the
+        (N·7, n) value-and-tangent rows of all states through each layer in one product."""
+        c, t = self.coords, self._tangent
+        H, R = c.half_clearance_m, c.collar_radius_m
+        n, rows = x.shape[0], t["seed"].shape[0]
+        y, th, ps = x[:, 0], x[:, 1], x[:, 2]
+        dd = H * H - y * y
+        sc = R * H / dd
+        ds = 2.0 * R * H * y / (dd * dd)
+        S = np.repeat(t["seed"][None], n, axis=0)  # (N, 7, d + 1)
+        S[:, 0, :-1] = x
+        S[:, 0, 0] = np.log((H + y) / (H - y))
+        S[:, 0, 1] = th * sc
+        S[:, 0, 2] = ps * sc
+        S[:, 1, 0] = 2.0 * H / dd
+        S[:, 1, 1] = th * ds
+        S[:, 1, 2] = ps * ds
+        S[:, 2, 1] = sc
+        S[:, 3, 2] = sc
+        A = S.reshape(n * rows, -1) @ t["w0"]
+        for wt in t["layers"]:
+            A3 = A.reshape(n, rows, -1)
+            a = A3[:, 0]
+            np.tanh(a, out=a)
+            A3[:, 1:] *= (1.0 - a * a)[:, None, :]
+            A = A @ wt
+        M = A.reshape(n, rows, t["blocks"], len(LEARNT))
+        Z = S[:, :, t["gates"]] * t["ginv"]  # (N, 7, blocks): z and ∂z/∂q
+        Z[:, 0, 0] = 1.0
+        P = np.einsum("nb,nrbk->nrk", Z[:, 0], M)  # g and Σ_b z_b ∂O_b/∂q
+        P[:, 1:] += Z[:, 1:] @ M[:, 0]  # the gates' product rule
+        g = P[:, 0]
+        w = (dd / (H * H)) ** 2
+        G, dG = inverse_outputs(g[:, :3], self.output_transform, self.output_scale)
+        F = G / w[:, None]
+        dG = np.ones_like(F) if dG is None else dG
+        J = P[:, 1:, :3].transpose(0, 2, 1) * (dG / w[:, None])[:, :, None]
+        J[:, :, 0] += F * (4.0 * y / dd)[:, None]
+        return F, self.failure_film_m * np.exp(g[:, 3]), J
 
     def _run_one(self, x: np.ndarray, jacobian: bool):
         """One state through the fused net, the film coordinates in plain floats (the
