@@ -23,7 +23,7 @@ import threading
 import time
 from pathlib import Path
 
-from explorer import compute, export, plots
+from explorer import compute, export, jobs, plots
 from explorer.animation import FRAME_RATE_HZ, Animator
 from explorer.geometry import MachineGeometry, build_geometry
 from explorer.jobs import Background, LatestQueue, PointCache, PointKey, PointResult, Sweeps
@@ -176,11 +176,12 @@ class ExplorerApp:
             sessions = list(self.sessions.values())
         for s in sessions:
             s.close()
-        self.background.stop()
-        self.compute_queue.stop()
-        self.plot_queue.stop()
-        self.sim_queue.stop()
-        self.refine_queue.stop()
+        # one deadline for all workers (daemon threads: a job still computing is abandoned),
+        # so Ctrl-C stops the server within seconds however many jobs are running
+        deadline = time.monotonic() + jobs.JOIN_TIMEOUT_S
+        for q in (self.background, self.compute_queue, self.plot_queue, self.sim_queue,
+                  self.refine_queue):  # fmt: skip
+            q.stop(deadline - time.monotonic())
         self.animator.stop()
         self.server.stop()
 

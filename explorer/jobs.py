@@ -234,10 +234,12 @@ class LatestQueue:
                     self._update_idle()
                     self._cv.notify_all()
 
-    def stop(self) -> None:
+    def stop(self, timeout_s: float = JOIN_TIMEOUT_S) -> None:
+        """Wake the worker (its ``stop`` event is set by the owner) and wait for the running
+        job at most ``timeout_s``: the thread is a daemon, a job still running is abandoned."""
         with self._cv:
             self._cv.notify_all()
-        self._thread.join(JOIN_TIMEOUT_S)
+        self._thread.join(max(timeout_s, 0.0))
 
 
 @dataclass
@@ -321,14 +323,15 @@ class Background:
                     self.current = None
                     self._cv.notify_all()
 
-    def stop(self) -> None:
+    def stop(self, timeout_s: float = JOIN_TIMEOUT_S) -> None:
+        """Cancel the queued and the running job; wait for it at most ``timeout_s``."""
         with self._cv:
             for j in self._queue:
                 j.cancel()
             if self.current is not None:
                 self.current.cancel()
             self._cv.notify_all()
-        self._thread.join(JOIN_TIMEOUT_S)
+        self._thread.join(max(timeout_s, 0.0))
 
 
 # ------------------------------------------------------------------------------- sweeps
