@@ -26,6 +26,13 @@ Prints a table of medians over ``--repeats`` measurements:
   browser holding the run's playback, with the run's own wall time and the playback set-up
   (``_simulation``; load average printed with it).
 
+The browser's numbers (page load -> shaft, frames drawn, render frames) are those of
+Chromium's software GPU process (SwiftShader), which needs about a core of its own: on a
+machine whose other processes keep the load above its cores they drop several-fold with
+no change in the explorer (measured: commit 683aca0 and the v2 explorer gave the same
+20 s / ~1 frame/s at load 5 on 2 cores). The load average over each measurement is printed
+with it; compare runs at similar load, or run the older commit in the same session.
+
 The end-to-end test (``tests/test_explorer_e2e.py``) checks correctness only; these
 numbers are measured here.
 """
@@ -34,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
@@ -120,7 +128,7 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
     shaft = [f"/rotor/{p.name}" for p in app.geom.shaft]
     t_connect: list[float] = []
     app.server.on_client_connect(lambda _c: t_connect.append(time.perf_counter()))
-    to_client, to_scene, to_plot, busy = [], [], [], 0
+    to_client, to_scene, to_plot, busy, loads = [], [], [], 0, []
     for _ in range(repeats):
         ctx, page = headless.launch(pw, VIEWPORT)
         try:
@@ -130,6 +138,7 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
             page.goto(app.url, wait_until="commit", timeout=TIMEOUT_S * 1e3)
             page.wait_for_function(JS_SHAFT_BUILT, arg=shaft, polling=10, timeout=TIMEOUT_S * 1e3)
             to_scene.append(time.perf_counter() - t0)
+            loads.append(os.getloadavg()[0])
             page.wait_for_function(JS_PLOTLY_DRAWN, polling=50, timeout=TIMEOUT_S * 1e3)
             to_plot.append(time.perf_counter() - t0)
             _wait(lambda n0=n0: len(t_connect) > n0, "the server to register the client")
@@ -140,7 +149,12 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
     note = f"cold profile; sweeps running in {busy}/{repeats}"
     return [
         ["page load -> client on server", f"{_median(to_client):.2f}", "s", note],
-        ["page load -> shaft in browser", f"{_median(to_scene):.2f}", "s", "skinned meshes built"],
+        [
+            "page load -> shaft in browser",
+            f"{_median(to_scene):.2f}",
+            "s",
+            f"skinned meshes built; load avg {_median(loads):.1f}",
+        ],
         ["page load -> first plot drawn", f"{_median(to_plot):.2f}", "s", "plotly.js + figure"],
     ]
 
@@ -154,6 +168,7 @@ def _cpu_seconds(seconds: float) -> float:
 
 def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[list[str]]:
     server_fps, push_ms, received_fps, drawn_fps, render_fps = [], [], [], [], []
+    loads = []
     for _ in range(repeats):
         rx0 = page.evaluate(JS_RECEIVED)
         f0, t0 = s.frames, time.perf_counter()
@@ -165,6 +180,7 @@ def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[
         received_fps.append(max(n - rx0.get(k, 0) for k, n in rx1.items()) / dt)
         drawn_fps.append(n_changed / seconds)
         render_fps.append(n_raf / seconds)
+        loads.append(os.getloadavg()[0])
     n_msgs = 2 * sum(p.bones.size for p in app.geom.shaft) + 2
     return [
         [
@@ -190,7 +206,8 @@ def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[
             "browser render frames",
             f"{_median(render_fps):.1f}",
             "frames/s",
-            f"software WebGL, {VIEWPORT['width']}x{VIEWPORT['height']}",
+            f"software WebGL, {VIEWPORT['width']}x{VIEWPORT['height']}; "
+            f"load avg {_median(loads):.1f} on {os.cpu_count()} cores",
         ],
     ]
 

@@ -434,6 +434,7 @@ class SimulationTab:
             self.owns_scene = True
             self._dirty = True
             self.t_ready = time.perf_counter()
+            self.t_first_frame = math.nan  # a frame of the previous run may have come since
         pn = self.panel
         if pn is not None:
             pn.time.max = max(data.duration_s, 1e-3)
