@@ -9,7 +9,11 @@ dependency goes one way, ``solver.cli`` → ``explorer``: nothing in ``explorer`
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import threading
+import time
 from pathlib import Path
 
 from solver.model.tomlread import ModelError
@@ -59,6 +63,30 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     return p
 
 
+#: after Ctrl-C the process exits within this many seconds even if a worker is still inside
+#: a computation it cannot abandon (a numba call, a viser callback): the server has stopped
+#: and every result is in memory only, so nothing is lost by not waiting for it
+EXIT_DEADLINE_S = 10.0
+
+
+def _interrupt_with_deadline(prog: str):
+    """SIGINT handler: a daemon watchdog ends the process after :data:`EXIT_DEADLINE_S`,
+    then the usual KeyboardInterrupt stops the app cleanly (normally well within it)."""
+
+    def handler(signum, frame):
+        def watchdog() -> None:
+            time.sleep(EXIT_DEADLINE_S)
+            print(f"{prog}: stopped (workers still busy after {EXIT_DEADLINE_S:g} s: "
+                  "not waited for)", file=sys.stderr, flush=True)  # fmt: skip
+            os._exit(0)
+
+        threading.Thread(target=watchdog, name="exit-deadline", daemon=True).start()
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # a second Ctrl-C: as usual
+        raise KeyboardInterrupt
+
+    return handler
+
+
 def serve(args: argparse.Namespace, prog: str = PROG) -> int:
     """Start the app on the parsed options, print its URL, block until Ctrl-C; exit status."""
     from explorer.app import ExplorerApp  # lazy: viser, trimesh
@@ -76,6 +104,8 @@ def serve(args: argparse.Namespace, prog: str = PROG) -> int:
     print(f"{prog}: {app.am.rotor.name}", flush=True)
     print(f"{prog}: exports: server copies in {app.export_dir}", flush=True)
     print(f"{prog}: serving at {app.url}  (Ctrl-C to stop)", flush=True)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _interrupt_with_deadline(prog))
     app.serve_forever()
     print(f"{prog}: stopped", file=sys.stderr, flush=True)
     return 0
