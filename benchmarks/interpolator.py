@@ -1,7 +1,11 @@
 """Benchmark of the ``interpolator`` force model (issue 10): ``python benchmarks/interpolator.py``.
 
 Prints the median cost per state (single states, batches of 10 000; forces only and with
-the Jacobian) for each damping mode (``state``, ``load-path``, ``off``). Options:
+the Jacobian) for each damping mode (``state``, ``load-path``, ``off``), wall and process CPU
+time, with the load average before and after. Options:
+
+- ``--numpy``: also the numpy path (``use_compiled(False)``: the fallback while the compiled
+  kernel is not loaded yet; slow single states, about a minute more);
 
 - ``--accuracy N``: errors against Reynolds (relative to each output's range over the set;
   median / 95th percentile, all states and ``|y| > 130 µm``) on independent uniform-random
@@ -27,6 +31,7 @@ import time
 import numpy as np
 
 from solver.forces import ReynoldsForceModel
+from solver.forces import interpolator as interp
 from solver.forces.interpolator import load
 from solver.forces.report import TestSet, accuracy, static_curve
 from solver.paths import default_model_path
@@ -149,6 +154,7 @@ def main() -> None:
     p.add_argument("--path", default=None, help="interpolator npz (default: the shipped one)")
     p.add_argument("--accuracy", type=int, default=0, metavar="N")
     p.add_argument("--statics", action="store_true")
+    p.add_argument("--numpy", action="store_true", help="also time the numpy path")
     p.add_argument("--seed", type=int, default=20261216)
     p.add_argument("--workers", type=int, default=2)
     args = p.parse_args()
@@ -163,16 +169,23 @@ def main() -> None:
         f"({model.rates.data.nbytes / 1e6:.0f} MB); "
         f"load average {os.getloadavg()[0]:.2f} (cores: {os.cpu_count()})"
     )
-    print(
-        f"{'cost per state, µs (median)':40s} {'single wall/CPU':>16s} {'batch 10k wall/CPU':>19s}"
-    )
-    for label, m in (("forces, damping state", model),
-                     ("forces, damping load-path", model.with_damping("load-path")),
-                     ("forces, damping off", model.with_damping(False))):  # fmt: skip
-        for jac in (False, True):
-            ow, oc, bw, bc = cost(m, q, jac)
-            name = label + (" + Jacobian" if jac else "")
-            print(f"{name:40s} {ow * 1e6:7.1f} / {oc * 1e6:6.1f} {bw * 1e6:9.2f} / {bc * 1e6:6.2f}")
+    print(f"compiled kernel loaded (or compiled) in {interp.precompile():.2f} s")
+    print(f"{'cost per state, µs (median)':48s} {'single wall/CPU':>16s} "
+          f"{'batch 10k wall/CPU':>19s}")  # fmt: skip
+    paths = (("compiled", True), ("numpy", False)) if args.numpy else (("compiled", True),)
+    try:
+        for label, m in (("forces, damping state", model),
+                         ("forces, damping load-path", model.with_damping("load-path")),
+                         ("forces, damping off", model.with_damping(False))):  # fmt: skip
+            for jac in (False, True):
+                for path, flag in paths:
+                    interp.use_compiled(flag)
+                    ow, oc, bw, bc = cost(m, q, jac)
+                    name = f"{label}{' + Jacobian' if jac else ''}, {path}"
+                    print(f"{name:48s} {ow * 1e6:7.1f} / {oc * 1e6:6.1f} "
+                          f"{bw * 1e6:9.2f} / {bc * 1e6:6.2f}", flush=True)  # fmt: skip
+    finally:
+        interp.use_compiled(None)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     from solver.fe.assembly import assemble_structure
     from solver.model.rotor import load_rotor

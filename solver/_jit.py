@@ -56,7 +56,8 @@ NUMPY_MAX_PADS = 64  # auto mode: calls of at most this many pads run on numpy w
 STAMP_NAME = "ssv-jit-stamp.json"
 LOCK_NAME = "ssv-jit.lock"
 KERNEL_SOURCES = ("solver/thrust/reynolds.py", "solver/thrust/pad.py",
-                  "solver/forces/_similarity_kernel.py")  # fmt: skip
+                  "solver/forces/_similarity_kernel.py",
+                  "solver/forces/_interp_kernel.py")  # fmt: skip
 
 _state: dict = {"mode": None, "warm_ok": False, "child": None, "ensured": False}
 _lock = threading.Lock()
@@ -253,6 +254,9 @@ def warm() -> dict[str, float]:
         from solver.forces import similarity  # its kernel: solver.forces._similarity_kernel
 
         times["similarity kernel"] = similarity.precompile()
+        from solver.forces import interpolator  # its kernel: solver.forces._interp_kernel
+
+        times["interpolator kernel"] = interpolator.precompile()
     finally:
         _state["mode"] = prev
     d = cache_dir()

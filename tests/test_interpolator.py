@@ -282,28 +282,133 @@ def test_grid_of_another_bearing_is_refused(spec, tmp_path):
     assert file_sha256(spec.source) in str(err.value) and file_sha256(other) in str(err.value)
 
 
-@pytest.mark.parametrize("mode, tol", [("load-path", 2e-3), ("state", 1e-2)])
-def test_analytic_jacobian_matches_finite_differences_of_the_model(model, mode, tol):
-    """Per row within ``tol`` of its largest entry. "state": the rate part's position
-    columns are themselves central differences (step 1e-8 m) of a C¹ interpolant, whose
-    second derivative jumps across cells: differences of 5× larger steps across a cell
-    face (α = 0 at a 0.014 rad step, the polar axis) differ by up to 0.3 % (measured)."""
+@pytest.mark.parametrize("mode", ["state", "load-path", "off"])
+def test_analytic_jacobian_matches_central_differences_of_the_forces(model, mode):
+    """The analytic ∂F/∂state (static gradient; "state": the rate tables' position
+    derivatives from the Hermite basis, no differences inside the model) against central
+    differences of the forces with collar-edge steps of 5 nm (truncation ~1e-9 of a row).
+
+    Generic rows agree to 3e-5 of their largest entry (measured 6e-6 for "state", 2e-7
+    otherwise: the differences' truncation, ∝ step²; a wrong term is off by ≫ 1e-3). Rows
+    on a kink of the interpolant agree to 1e-3 only, where central differences average two
+    one-sided slopes: the polar axis φ = 0 (the tables' slope leaving it is not exactly odd
+    in α; the rate part's tilt columns are then the means of opposite directions, as the
+    differences), and ẏ = 0 with tilt rates (C_t is linear between the squeeze levels,
+    ẏ = 0 is a level)."""
     m = model.with_damping(mode)
     q = _fresh_states(m, 40, seed=5, rates=True)
     q = np.vstack([q, [[-50e-6, 0, 0, 0.1, 0.01, -0.02], [1e-7, 2e-9, 0, 0, 0, 0],
-                       [-1e-7, 3e-5, -4e-5, 0, 0, 0.1]]])  # fmt: skip
+                       [-1e-7, 3e-5, -4e-5, 0, 0, 0.1],
+                       [120e-6, 0, 0, -0.3, 0.1, 0.1]]])  # fmt: skip
     fb = m.evaluate(q, SPEED, jacobian=True)
-    keep = fb.ok
-    steps = 0.1 * fd_steps(m.grid.collar_radius_m)
-    J, codes, _ = fd_jacobian(m, q[keep], SPEED, steps)
-    good = codes == 0
-    Ja = fb.jacobian[keep][good]
-    scale = np.abs(Ja).max(axis=2, keepdims=True)
-    assert good.sum() > 30
-    assert np.abs(Ja - J[good]).max() < 1e-3 * scale.max()
-    assert np.all(np.abs(Ja - J[good]) <= tol * scale)
-    # the rate columns alone (analytic in both modes) at the original tight tolerance
-    assert np.all(np.abs(Ja - J[good])[:, :, 3:] <= 2e-3 * scale)
+    q = q[fb.ok]  # (film failures: forces kept, but a difference may cross the flag)
+    assert q.shape[0] > 35
+    J, codes, _ = fd_jacobian(m, q, SPEED, 0.01 * fd_steps(m.grid.collar_radius_m))
+    assert (codes == 0).all()
+    Ja = fb.jacobian[fb.ok]
+    err = np.abs(Ja - J) / np.abs(Ja).max(axis=2, keepdims=True)
+    kink = (np.hypot(q[:, 1], q[:, 2]) == 0) | (q[:, 3] == 0)
+    assert err[~kink].max() < 3e-5, err[~kink].max()
+    assert err.max() < 1e-3, err.max()
+    if mode == "off":
+        np.testing.assert_array_equal(Ja[:, :, 3:], 0.0)
+
+
+def _mixed_states(model, spec):
+    """Fresh states with rates, a batch large enough for the kernel's slab order, and the
+    special rows: the polar axis, y = 0, flagged rows (outside, NaN, inf, a thin film)."""
+    q = _fresh_states(model, 300, seed=9, rates=True)
+    g = model.grid
+    special = np.array([
+        [0, 0, 0, 0.1, 0.01, -0.02], [-50e-6, 0, 0, -0.2, 0, 0.1], [1e-7, 2e-9, 0, 0.3, 0, 0],
+        [159e-6, 1e-7, -1e-7, 0.39, 0.1, 0.1], [-159e-6, 0, 0, -0.4, -0.15, 0.15],
+        [170e-6, 0, 0, 0, 0, 0], [0, 0, 0, 0.5, 0, 0], [0, 0, 0, 0, 0.2, 0],
+        [np.nan, 0, 0, 0, 0, 0], [0, np.inf, 0, 0, 0, 0],
+        [-40e-6, 0.99 * g.tilt_radius_rad(40e-6), 0, 0, 0, 0],
+    ])  # fmt: skip
+    return np.vstack([q[:150], special, q[150:]])
+
+
+@pytest.mark.parametrize("mode", ["state", "load-path", "off"])
+def test_compiled_kernel_equals_the_numpy_path(spec, model, mode):
+    """The compiled evaluation (``_interp_kernel.evaluate_states``: one loop, rows in slab
+    order) and the numpy path (``use_compiled(False)``, the fallback while the kernel
+    compiles) give the same forces, Jacobians, films, statuses and messages, batch and
+    single-state (measured: 3e-12 of a row for the forces, 2e-11 for the Jacobian; the
+    rate part sums float32 data in another order)."""
+    from solver.forces import interpolator as interp
+
+    m = model.with_damping(mode)
+    q = _mixed_states(m, spec)
+    out = {}
+    try:
+        for flag in (True, False):
+            interp.use_compiled(flag)
+            out[flag] = m.evaluate(q, SPEED, jacobian=True), m.evaluate(q, SPEED)
+            singles = [m.evaluate(q[i], SPEED, jacobian=True) for i in (0, 151, 155, 158, 160)]
+            for i, one in zip((0, 151, 155, 158, 160), singles, strict=True):
+                np.testing.assert_array_equal(one.codes[0], out[flag][0].codes[i])
+                np.testing.assert_allclose(one.forces[0], out[flag][0].forces[i], rtol=1e-13)
+    finally:
+        interp.use_compiled(None)
+    (cj, c), (pj, p) = out[True], out[False]
+    assert cj.messages == pj.messages == c.messages == p.messages
+    np.testing.assert_array_equal(cj.codes, pj.codes)
+    assert set(cj.status) == {Status.OK, Status.OUTSIDE_DOMAIN, Status.FILM_FAILURE}
+    assert cj.status[158] is Status.OUTSIDE_DOMAIN and cj.status[159] is Status.OUTSIDE_DOMAIN
+    bad = cj.codes == 1  # outside: NaN everywhere on both paths
+    assert np.isnan(cj.forces[bad]).all() and np.isnan(pj.jacobian[bad]).all()
+    ok = ~bad
+    row = np.abs(pj.forces[ok]).max(axis=1, keepdims=True)
+    assert np.all(np.abs(cj.forces[ok] - pj.forces[ok]) <= 1e-11 * row)
+    np.testing.assert_array_equal(c.forces[ok], cj.forces[ok])  # with or without Jacobian
+    rowj = np.abs(pj.jacobian[ok]).max(axis=2, keepdims=True)
+    assert np.all(np.abs(cj.jacobian[ok] - pj.jacobian[ok]) <= 1e-10 * rowj)
+    np.testing.assert_allclose(cj.min_film_m[ok], pj.min_film_m[ok], rtol=1e-13)
+
+
+def test_the_path_follows_the_jit_mode_and_small_calls_never_wait(monkeypatch):
+    """``use_compiled(None)``: solver._jit's mode decides; in ``auto`` with the kernel not
+    loaded and the cache cold, a small call runs on numpy while the background precompile
+    runs, a large batch waits for the kernel, and a warm cache loads it; an explicit flag
+    wins (the mechanism of the similarity model)."""
+    from solver import _jit
+    from solver.forces import interpolator as interp
+
+    class Child:
+        code = None
+
+        def poll(self):
+            return self.code
+
+    child = Child()
+    started = []
+    monkeypatch.setattr(interp, "_MODE", None)
+    monkeypatch.setattr(interp, "compiled_ready", lambda: False)
+    monkeypatch.setattr(_jit, "_state", dict(_jit._state, child=None))
+    monkeypatch.setattr(_jit, "cache_warm", lambda: False)
+
+    def start():
+        started.append(1)
+        _jit._state["child"] = child
+        return True
+
+    monkeypatch.setattr(_jit, "warm_in_background", start)
+    big = _jit.NUMPY_MAX_PADS + 1
+    for mode, one, batch in (("numpy", False, False), ("compiled", True, True),
+                             ("auto", False, True)):  # fmt: skip
+        monkeypatch.setattr(_jit, "mode", lambda mode=mode: mode)
+        assert interp._compiled_now(1) is one and interp._compiled_now(big) is batch, mode
+    assert started == [1] and interp._compiled_now(1) is False  # started once, still running
+    child.code = 1  # it ended without a warm cache: compile here
+    assert interp._compiled_now(1) is True
+    monkeypatch.setattr(_jit, "cache_warm", lambda: True)
+    _jit._state["child"] = None
+    assert interp._compiled_now(1) is True  # warm: load now
+    monkeypatch.setattr(interp, "_MODE", False)
+    assert interp._compiled_now(big) is False
+    with pytest.raises(ValueError, match="True, False or None"):
+        interp.use_compiled("yes")
 
 
 # ---------------------------------------------------------------------------- build
@@ -332,7 +437,15 @@ def test_tiny_build_is_the_reynolds_solver_at_its_nodes(spec, tmp_path, capsys):
     assert lo < -200e3 and hi > 50e3  # the load path contains −200 … +50 kN
     node = m.grid.node_states()[1, 1, 1, 1]  # y = +80 µm, half the tilt limit, α = π/2
     ref = evaluate_many(tiny_spec, node[None, :], SPEED).forces[0]
-    np.testing.assert_allclose(m.evaluate(node, SPEED).forces[0], ref, rtol=1e-9, atol=1e-6)
+    from solver.forces import interpolator as interp
+
+    try:  # both paths reproduce the node's Reynolds forces
+        for flag in (True, False):
+            interp.use_compiled(flag)
+            f = m.evaluate(node, SPEED).forces[0]
+            np.testing.assert_allclose(f, ref, rtol=1e-9, atol=1e-6)
+    finally:
+        interp.use_compiled(None)
     # a rate-grid node at each squeeze level ẏ ∈ {−0.4, 0, 0.4} m/s with tilt rates:
     # the tables are Reynolds there (ΔF stored float32: ~1e-7 of ΔF)
     rnode = m.rates.grid.node_states()[1, 0, 1, 2]  # y = 0, half the tilt limit, α = π

@@ -49,8 +49,7 @@ similarity law ``F_y = C_D/h_D² − C_R/h_R²`` makes ``G_y`` a quadratic in y,
   α) per level (weight ``(1 − (y/(cl/2))²)³``, the 1/h³ of a squeeze film), cubic Hermite
   in u from ``(ΔF, ∂ΔF/∂u)`` at the two levels about the state (C¹ in ẏ), linear in u for
   ``C_t`` and the film change; the film that flags ``film_failure`` stays the static one
-  (the tabulated change did not flag better). Compiled (numba, cached):
-  :func:`solver.forces._interp_kernel.rate_response`.
+  (the tabulated change did not flag better).
 - ``"load-path"``: the reference's model ``− C(y) q̇``: the 3×3 C of
   :func:`solver.thrust.linearize` at the static equilibria of the aligned collar (zero
   tilt) — the load path — at ``n_c`` equidistant equilibrium positions over the grid's
@@ -70,8 +69,21 @@ the difference.
 
 **Jacobian** (``analytic_jacobian = True``): ∂F_static/∂(y, θ, ψ) from the interpolant by
 the chain rule through (a, s, α) and the weight; the rate part: ``"state"``: analytic in
-(ẏ, θ̇, ψ̇), central differences of the interpolant (1e-8 m at the collar edge) in (y, θ,
-ψ); ``"load-path"``: ``−C(y)`` for the rates and ``−(∂C/∂y) q̇`` in the y column.
+all six, the position columns from the Hermite basis of the rate tables through (a, s, α),
+the level coordinate u(y, ẏ) and the weight ``w₃`` (on the polar axis φ = 0 the tilt
+columns of the rate part are the means of opposite directions, as central differences
+give: the tables' slope leaving the axis is not exactly odd in α); ``"load-path"``:
+``−C(y)`` for the rates and ``−(∂C/∂y) q̇`` in the y column. At y = 0 (the block
+boundary, a kink of the interpolant) the derivatives are those of the y ≥ 0 block.
+
+**Evaluation**: one compiled loop over the states
+(:func:`solver.forces._interp_kernel.evaluate_states`, numba, cached on disk and compiled
+by :mod:`solver._jit`'s background precompile) does the domain test, the static cell sum,
+the weight, the damping and the Jacobian; batches of :data:`SORT_MIN_STATES` or more are
+visited in the order of the rate grid's y slabs and α cells (the same numbers, less memory
+traffic). Until the kernel is loaded (``auto`` mode of :mod:`solver._jit`), calls of at
+most ``_jit.NUMPY_MAX_PADS`` states take the numpy path (:func:`use_compiled`; the same
+answers to ~1e-12 of a row; ~0.2–0.5 ms for one state).
 
 **Build** (reproducible; docs/interpolator.md):
 ``python -m solver.forces.interpolator build [--out PATH] [--grid NY NR NA] [--rate-grid
@@ -87,7 +99,11 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
+import threading
+import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -111,8 +127,111 @@ N_CHANNELS = 4  # (F_y, M_x, M_z, minimum film)
 #: limits): a state on a bound computed another way (last-bit rounding) is inside; the cell
 #: search clamps it to the last cell, an extrapolation by 1e-9 of a cell
 EDGE_RTOL = 1e-9
-RATE_FD_STEP_M = 1e-8  #: collar-edge step of the rate part's position derivatives
 DAMPING_MODES = ("state", "load-path", "off")
+
+
+# ------------------------------------------------------------------ compiled or numpy path
+_MODE: bool | None = None  # None: follow solver._jit's mode
+_WARMING: list[threading.Thread] = []  # the background compile, started at most once
+_WARM_ERROR: list[BaseException] = []
+_NO_JACOBIAN = np.empty((0, 3, 6))  # the kernel's Jacobian output when none is asked for
+_NO_RATES = np.zeros((1, 2, 8, 13), np.float32)  # its rate tables without damping "state"
+_NO_FIT = np.zeros((1, 4, 9))  # its C(y) spline without damping "load-path"
+_NO_ORDER = np.zeros(0, np.intp)  # its row order for small calls: as given
+#: batches of at least this many states are evaluated in the order of the rate grid's y slabs
+#: and α cells (10 000 random states, damping "state": 2.5 -> 1.8 µs CPU per state at a
+#: load of 10; the sort costs 0.04 µs per state)
+SORT_MIN_STATES = 256
+
+
+def use_compiled(flag: bool | None = True) -> None:
+    """Choose how :meth:`InterpolatorForceModel.evaluate` computes (both give the same
+    answers, to rounding; docs/interpolator.md, "Cost"):
+
+    - ``True``: the compiled kernel (:func:`solver.forces._interp_kernel.evaluate_states`),
+      compiled or loaded from numba's on-disk cache at the next call if it is not ready yet
+      (blocking);
+    - ``False``: numpy only;
+    - ``None`` (the default): as :mod:`solver._jit`'s mode (``SSV_JIT``; the entry points
+      switch to ``auto``): ``compiled`` as True, ``numpy`` as False, ``auto`` the kernel
+      once it is loaded or numba's cache is warm and, until then, numpy for calls of at
+      most ``_jit.NUMPY_MAX_PADS`` states while ``_jit.warm_in_background``'s process
+      (which runs :func:`precompile`) fills the cache, or a thread runs :func:`precompile`
+      where no process can start; larger batches wait for the kernel (the mechanism of
+      :func:`solver.forces.similarity.use_compiled`)."""
+    global _MODE
+    if flag not in (True, False, None):
+        raise ValueError(f"use_compiled: flag must be True, False or None, got {flag!r}")
+    _MODE = flag
+
+
+def compiled_ready() -> bool:
+    """Whether the compiled kernel is loaded in this process (calls cost no compilation)."""
+    return bool(kernel.evaluate_states.signatures)
+
+
+def precompile() -> float:
+    """Compile the kernel, or load it from numba's cache, in this thread; the seconds it
+    took (≈ 0 when it was ready)."""
+    t0 = time.perf_counter()
+    kernel.warm()
+    return time.perf_counter() - t0
+
+
+def _background_precompile() -> None:
+    try:
+        precompile()
+    except Exception as exc:  # kept: small calls stay on numpy, batches compile and raise
+        _WARM_ERROR.append(exc)
+
+
+def _join_precompile() -> None:
+    """Before a fork: let a running background compile finish (a child forked while the
+    thread holds numba's compiler lock would wait for it forever)."""
+    for th in _WARMING:
+        th.join()
+
+
+def _start_precompile() -> None:
+    """Start :func:`precompile` in a daemon thread, once per process."""
+    if _WARMING or _WARM_ERROR:
+        return
+    th = threading.Thread(target=_background_precompile, name="interpolator-precompile",
+                          daemon=True)  # fmt: skip
+    _WARMING.append(th)
+    th.start()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(before=_join_precompile)
+
+
+def _compiled_now(n_states: int) -> bool:
+    """The path of an evaluation of ``n_states`` states (see :func:`use_compiled`)."""
+    if _MODE is not None:
+        return _MODE
+    if compiled_ready():
+        return True
+    from solver import _jit
+
+    mode = _jit.mode()
+    if mode == "numpy":
+        return False
+    if mode == "compiled" or n_states > _jit.NUMPY_MAX_PADS or _WARM_ERROR:
+        return True  # compile, or load from the cache, now
+    # auto: a warm cache (its stamp covers this kernel) loads in a fraction of a second;
+    # else numpy while the background precompile process fills it, or a thread where none
+    # can be started
+    if _WARMING:  # the thread runs (compiled_ready() once it is done)
+        return False
+    if _jit.cache_warm():
+        return True
+    child = _jit._state.get("child")
+    if child is not None:  # running: numpy; ended without a warm cache: compile here
+        return child.poll() is not None
+    if not _jit.warm_in_background():
+        _start_precompile()
+    return False
 
 
 class InterpolatorError(ValueError):
@@ -296,15 +415,13 @@ class RateTables:
              ax.kappa * ax.speed_rad_s, ax.ydot_max_m_s, L, g.n_a, g.n_s, g.n_alpha],
             float))  # fmt: skip
 
-    def __call__(self, q: np.ndarray, *, derivative: bool = False):
+    def __call__(self, q: np.ndarray, *, jacobian: bool = False):
         """The rate part at states q (N, 6) inside the grid: ``ΔF(q, ẏ) − C_t(q, ẏ) (θ̇,
-        ψ̇)`` (N, 3), the change of the minimum film (N,) and (``derivative``) the
-        Jacobian of the rate part with respect to the rates (N, 3, 3), else None
-        (:func:`solver.forces._interp_kernel.rate_response`, compiled)."""
-        out = np.empty((q.shape[0], 13))
-        kernel.rate_response(np.ascontiguousarray(q, float), self.data, self._params,
-                             derivative, out)  # fmt: skip
-        return out[:, :3], out[:, 3], (out[:, 4:].reshape(-1, 3, 3) if derivative else None)
+        ψ̇)`` (N, 3) and (``jacobian``) its analytic derivative with respect to the state
+        (N, 3, 6), else None (numpy, :func:`solver.forces._interp_kernel.rate_part`; the
+        compiled evaluation does the same in :func:`~solver.forces._interp_kernel.
+        evaluate_states`)."""
+        return kernel.rate_part(np.asarray(q, float), self.data, self._params, jacobian)
 
     @classmethod
     def from_arrays(cls, arrays: dict, meta: dict, speed_rad_s: float, *, limit: bool = True):
@@ -435,6 +552,7 @@ class InterpolatorForceModel:
             raise InterpolatorError("this interpolator file has no rate tables (damping "
                                     "'state'); rebuild it (docs/interpolator.md)")  # fmt: skip
         other = copy.copy(self)  # shares the cell coefficients (no refit)
+        other.__dict__.pop("_kernel_args", None)  # of this mode
         object.__setattr__(other, "damping", fit if mode == "load-path" else None)
         object.__setattr__(other, "rates", tables if mode == "state" else None)
         return other
@@ -445,13 +563,74 @@ class InterpolatorForceModel:
 
         Rows outside the domain (another speed, outside the barrel or the grid, rates
         beyond the damping fit's ranges) are ``outside_domain`` with NaN forces; rows whose
-        interpolated minimum film is ≤ h_min are ``film_failure`` with their forces."""
+        interpolated minimum film is ≤ h_min are ``film_failure`` with their forces. The
+        compiled evaluation (:func:`solver.forces._interp_kernel.evaluate_states`) or, while
+        it is not compiled yet, the numpy path (:func:`use_compiled`): the same answers."""
         q = as_states(states)
         n = q.shape[0]
-        if n == 1:
-            one = self._evaluate_one(q, speed_rad_s, jacobian)
-            if one is not None:
-                return one
+        if self.speed_ok(speed_rad_s) and _compiled_now(n):
+            return self._evaluate_compiled(q, speed_rad_s, jacobian)
+        return self._evaluate_numpy(q, speed_rad_s, jacobian)
+
+    @cached_property
+    def _kernel_args(self) -> tuple:
+        """The compiled kernel's constant arguments for this damping mode."""
+        g, d = self.grid, self.domain
+        slack = 1.0 + EDGE_RTOL
+        if self.damping is not None:
+            y = self.damping.y_nodes_m
+            fit = (float(y[0]), float((y[-1] - y[0]) / (len(y) - 1)), len(y))
+            dcoef = self.damping.coef
+        else:
+            fit, dcoef = (0.0, 1.0, 2), _NO_FIT
+        rates = self.rates._params if self.rates is not None else np.ones(11)
+        grid = [g.y_max_m, g.half_clearance_m, g.collar_radius_m, g.h_min_m, g.tilt_fraction,
+                g.n_a, g.n_s, g.n_alpha, g.y_max_m * slack, d.ydot_max_m_s * slack,
+                d.tilt_rate_max_rad_s * slack, slack, d.h_min_m]  # fmt: skip
+        params = np.concatenate([grid, fit, rates]).astype(float)  # kernel.N_PARAMS
+        mode = {"off": kernel.MODE_OFF, "load-path": kernel.MODE_LOAD_PATH,
+                "state": kernel.MODE_STATE}[self.damping_mode]  # fmt: skip
+        rdata = self.rates.data if self.rates is not None else _NO_RATES
+        return self.cells, rdata, np.ascontiguousarray(dcoef, float), params, mode
+
+    def _evaluate_compiled(self, q, speed_rad_s, jacobian) -> ForceBatch:
+        """:meth:`evaluate` by the compiled kernel (one loop over the states); the messages
+        of flagged rows (rare) in Python."""
+        if not (q.flags.c_contiguous and q.flags.writeable):  # one kernel signature
+            q = np.array(q, order="C")
+        n = q.shape[0]
+        F = np.empty((n, 3))
+        J = np.empty((n, 3, 6)) if jacobian else _NO_JACOBIAN
+        hmin = np.empty(n)
+        codes = np.empty(n, np.int8)
+        order = self._slab_order(q) if n >= SORT_MIN_STATES else _NO_ORDER
+        if kernel.evaluate_states(q, order, *self._kernel_args, jacobian, F, J, hmin, codes):
+            inside = codes != OUTSIDE
+            phi = np.hypot(q[:, 1], q[:, 2])
+            rho = self.grid.tilt_radius_rad(np.abs(q[:, 0]))
+            msgs = self._messages(q, codes, inside, hmin, speed_rad_s, phi, rho)
+        else:
+            msgs = ("",) * n
+        return ForceBatch(F, codes, msgs, {"evaluations": n}, J if jacobian else None, hmin)
+
+    def _slab_order(self, q) -> np.ndarray:
+        """The rows of a batch by y slab and α cell of the rate grid (or of the grid
+        without rate tables), stable: the kernel's order (:func:`~solver.forces._interp_kernel.
+        evaluate_states`; the same numbers in any order, less memory traffic)."""
+        g = self.rates.grid if self.rates is not None else self.grid
+        y = q[:, 0]
+        a = np.fmin(np.abs(y), g.y_max_m)  # NaN and inf rows: any slab (flagged)
+        key = (a * ((g.n_a - 1) / g.y_max_m)).astype(np.intp)
+        key += (y >= 0.0) * g.n_a
+        al = np.arctan2(q[:, 2], q[:, 1]) * (g.n_alpha / (2.0 * np.pi)) + 0.5 * g.n_alpha
+        key *= g.n_alpha + 1  # then by α cell: ~80 kB of tables per group, L1/L2-resident
+        key += np.fmin(np.fmax(al, 0.0), g.n_alpha).astype(np.intp)
+        return np.argsort(key, kind="stable")
+
+    def _evaluate_numpy(self, q, speed_rad_s, jacobian) -> ForceBatch:
+        """:meth:`evaluate` as numpy array passes (the static cells, the damping, the rate
+        tables' :func:`~solver.forces._interp_kernel.rate_part`)."""
+        n = q.shape[0]
         g = self.grid
         y, th, ps = q[:, 0], q[:, 1], q[:, 2]
         a = np.abs(y)
@@ -474,7 +653,14 @@ class InterpolatorForceModel:
         if full or rows.size:
             f, jac, film = self._interpolate(q[rows], a[rows], phi[rows], rho[rows], jacobian)
             if self.rates is not None:
-                f, jac, film = self._add_rates(q[rows], f, jac, film)
+                df, djac = self.rates(q[rows], jacobian=jacobian)
+                f = f + df
+                if jacobian:
+                    jac[:, :, :3] += djac[:, :, :3]
+                    jac[:, :, 3:] = djac[:, :, 3:]
+            # the film that flags film_failure stays the static one: the tabulated change of
+            # the minimum film (a minimum over the pads, not smooth) flagged more Reynolds-ok
+            # states and missed as many failures (measured, docs/interpolator.md "Domain")
             F[rows] = f
             hmin[rows] = film
             if jacobian:
@@ -487,122 +673,6 @@ class InterpolatorForceModel:
         else:
             msgs = self._messages(q, codes, inside, hmin, speed_rad_s, phi, rho)
         return ForceBatch(F, codes, msgs, {"evaluations": n}, J, hmin)
-
-    def _evaluate_one(self, q, speed_rad_s, jacobian) -> ForceBatch | None:
-        """One state inside the domain, in scalar arithmetic (a single call is dominated by
-        per-operation overhead; the same formulas as :meth:`_interpolate`). None: the state
-        is flagged, the general path writes its message."""
-        g, d = self.grid, self.domain
-        y, th, ps, v0, v1, v2 = q[0].tolist()
-        a = abs(y)
-        phi = math.hypot(th, ps)
-        room = g.half_clearance_m - a - g.h_min_m
-        rho = g.tilt_fraction * room / g.collar_radius_m
-        if not (
-            self.speed_ok(speed_rad_s)
-            and a <= g.y_max_m * (1.0 + EDGE_RTOL)
-            and phi <= rho * (1.0 + EDGE_RTOL)
-            and abs(v0) <= d.ydot_max_m_s * (1.0 + EDGE_RTOL)
-            and abs(v1) <= d.tilt_rate_max_rad_s * (1.0 + EDGE_RTOL)
-            and abs(v2) <= d.tilt_rate_max_rad_s * (1.0 + EDGE_RTOL)
-        ):
-            return None  # fmt: skip
-        ua = a * ((g.n_a - 1) / g.y_max_m)
-        ia = min(int(ua), g.n_a - 2)
-        ta = ua - ia
-        s = phi / rho
-        us = s * (g.n_s - 1)
-        is_ = min(int(us), g.n_s - 2)
-        ts = us - is_
-        ual = (math.atan2(ps, th) * (g.n_alpha / (2.0 * math.pi))) % g.n_alpha
-        ial = min(int(ual), g.n_alpha - 1)
-        tal = ual - ial
-        pos = y >= 0.0
-        cell = ((pos * (g.n_a - 1) + ia) * (g.n_s - 1) + is_) * g.n_alpha + ial
-        p0 = (1.0, ta, ta * ta, ta * ta * ta)
-        p1 = (1.0, ts, ts * ts, ts * ts * ts)
-        p2 = (1.0, tal, tal * tal, tal * tal * tal)
-        hc = g.half_clearance_m
-        gw = 1.0 - (y / hc) ** 2
-        w = gw * gw
-        Pc = self.cells[cell]
-        if not jacobian:
-            W = np.multiply.outer(np.multiply.outer(p0, p1), p2).reshape(64)
-            G = (Pc @ W).tolist()
-            F = np.array([[G[0] / w, G[1] / w, G[2] / w]])
-            if self.damping is not None:
-                F[0] -= self.damping.at(y, derivative=False) @ np.array([v0, v1, v2])
-            J = None
-        else:
-            d0 = (0.0, 1.0, 2.0 * ta, 3.0 * ta * ta)
-            d1 = (0.0, 1.0, 2.0 * ts, 3.0 * ts * ts)
-            d2 = (0.0, 1.0, 2.0 * tal, 3.0 * tal * tal)
-            # (∂G/∂α)/s: in the first s cell the factors of axis 1 are t_s^(m-1)/1
-            o1 = (0.0, 1.0, ts, ts * ts) if is_ == 0 else tuple(x / us for x in p1)
-            X0 = np.array((p0, d0, p0, p0))
-            X1 = np.array((p1, p1, d1, o1))
-            X2 = np.array((p2, p2, p2, d2))
-            Wm = X0[:, :, None, None] * X1[:, None, :, None] * X2[:, None, None, :]
-            R = (Pc[:3] @ Wm.reshape(4, 64).T).tolist()  # (3 forces, [G, G_a, G_s, G_α])
-            G3 = float(Pc[3] @ Wm[0].reshape(64))
-            dw = 2.0 * gw * (-2.0 * y / hc**2)
-            sign = 1.0 if pos else -1.0
-            ca, sa = (th / phi, ps / phi) if phi > 0 else (1.0, 0.0)
-            fa, fs, fal = (g.n_a - 1) / g.y_max_m, float(g.n_s - 1), (
-                g.n_alpha / (2.0 * math.pi) * (g.n_s - 1))  # fmt: skip
-            F = np.empty((1, 3))
-            J = np.zeros((1, 3, 6))
-            for c in range(3):
-                Gv, Ga, Gs, Gal = R[c]
-                Ga *= fa
-                Gs *= fs
-                Gal *= fal
-                f = Gv / w
-                F[0, c] = f
-                J[0, c, 0] = (sign * Ga + Gs * sign * s / room - f * dw) / w
-                J[0, c, 1] = (Gs * ca - Gal * sa) / (rho * w)
-                J[0, c, 2] = (Gs * sa + Gal * ca) / (rho * w)
-            G = (None, None, None, G3)
-            if self.damping is not None:
-                C, dC = self.damping.at(y)
-                qd = np.array([v0, v1, v2])
-                F[0] -= C @ qd
-                J[0, :, 0] -= dC @ qd
-                J[0, :, 3:] = -C
-        film = G[3]
-        if self.rates is not None:
-            F, J, f = self._add_rates(q, F, J, np.array([film]))
-            film = float(f[0])
-        if film <= d.h_min_m:
-            return None  # the general path flags it
-        return ForceBatch(F, np.zeros(1, np.int8), ("",), {"evaluations": 1}, J,
-                          np.array([film]))  # fmt: skip
-
-    def _add_rates(self, q, f, jac, film):
-        """The tabulated squeeze response added to the static part (damping ``"state"``);
-        its Jacobian: analytic in the rates, central differences of the interpolant (steps
-        of :data:`RATE_FD_STEP_M` at the collar edge) in (y, θ, ψ)."""
-        r = self.rates
-        # the film that flags film_failure stays the static one: the tabulated change of the
-        # minimum film (a minimum over the pads, not smooth) flagged more Reynolds-ok states
-        # and missed as many failures (measured, docs/interpolator.md "Domain")
-        if jac is None:
-            dF, _, _ = r(q)
-            return f + dF, None, film
-        R = self.grid.collar_radius_m
-        steps = np.array([RATE_FD_STEP_M, RATE_FD_STEP_M / R, RATE_FD_STEP_M / R])
-        n = q.shape[0]
-        pert = np.repeat(q[None], 7, axis=0)
-        for j in range(3):
-            pert[1 + 2 * j, :, j] += steps[j]
-            pert[2 + 2 * j, :, j] -= steps[j]
-        dF, _, Jr = r(pert.reshape(-1, 6), derivative=True)
-        dF = dF.reshape(7, n, 3)
-        jac = jac.copy()
-        for j in range(3):
-            jac[:, :, j] += (dF[1 + 2 * j] - dF[2 + 2 * j]) / (2.0 * steps[j])
-        jac[:, :, 3:] = Jr[:n]
-        return f + dF[0], jac, film
 
     def _interpolate(self, q, a, phi, rho, jacobian):
         g = self.grid
@@ -713,8 +783,6 @@ def sidecar_path(path: str | Path) -> Path:
 
 def write_interpolator(path: str | Path, arrays: dict[str, np.ndarray], meta: dict) -> Path:
     """Write the npz (arrays + metadata JSON) atomically, and the JSON sidecar."""
-    import os
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     text = json.dumps(meta, indent=1, sort_keys=True)
