@@ -33,6 +33,30 @@ def distinct(freqs, tol=1e-4):
     return np.array(out)
 
 
+def standstill_hz(model, n_modes=8):
+    """Distinct damped natural frequencies at zero speed, Hz."""
+    return distinct(modal_analysis(linear_system(model, 0.0), n_modes=n_modes).frequency_hz)
+
+
+def euler_bernoulli_pinned(n, L, d):
+    """Pinned-pinned Euler–Bernoulli frequency (nπ/L)² sqrt(EI/ρA) / 2π of a solid shaft, Hz."""
+    A, I = section(d)
+    return (n * np.pi / L) ** 2 * np.sqrt(E * I / (RHO * A)) / (2 * np.pi)
+
+
+def disk_toml(node, mass_kg, Id_kg_m2, Ip_kg_m2):
+    return f"""
+[[disks]]
+node = {node}
+mass_kg = {mass_kg}
+Id_kg_m2 = {Id_kg_m2}
+Ip_kg_m2 = {Ip_kg_m2}
+"""
+
+
+DISK_20KG = disk_toml(6, 20.0, 0.6, 1.2)  # the disc of the gyroscopic tests, node 6
+
+
 def test_shear_coefficient_is_cowpers():
     """Cowper (1966) Table 1 at ν = 0.3: solid circle 6(1+ν)/(7+6ν) = 7.8/8.8; thin-walled
     tube (id → od) 2(1+ν)/(4+3ν) = 2.6/4.9; hollow circle, m = id/od = 0.5:
@@ -45,10 +69,8 @@ def test_shear_coefficient_is_cowpers():
 
 def test_pinned_slender_beam_matches_euler_bernoulli(make_model):
     L, d = 2.0, 0.02  # L/d = 100: shear and rotary inertia negligible
-    m = make_model(beam_toml(40, L, d, speed_rpm=1.0))
-    f = distinct(modal_analysis(linear_system(m, 0.0), n_modes=8).frequency_hz)
-    A, I = section(d)
-    exact = [(n * np.pi / L) ** 2 * np.sqrt(E * I / (RHO * A)) / (2 * np.pi) for n in (1, 2, 3, 4)]
+    f = standstill_hz(make_model(beam_toml(40, L, d, speed_rpm=1.0)))
+    exact = [euler_bernoulli_pinned(n, L, d) for n in (1, 2, 3, 4)]
     np.testing.assert_allclose(f[:4], exact, rtol=2e-3)
 
 
@@ -69,12 +91,9 @@ def timoshenko_pinned(n, L, d):
 
 def test_thick_pinned_beam_matches_timoshenko_theory(make_model):
     L, d = 1.0, 0.2  # L/d = 5: the Timoshenko correction is ~10 % on mode 2
-    m = make_model(beam_toml(60, L, d, speed_rpm=1.0))
-    f = distinct(modal_analysis(linear_system(m, 0.0), n_modes=8).frequency_hz)
+    f = standstill_hz(make_model(beam_toml(60, L, d, speed_rpm=1.0)))
     exact = [timoshenko_pinned(n, L, d) for n in (1, 2, 3)]
-    A, I = section(d)
-    eb = [(n * np.pi / L) ** 2 * np.sqrt(E * I / (RHO * A)) / (2 * np.pi) for n in (1, 2, 3)]
-    assert exact[1] < 0.93 * eb[1]  # the correction is real, not a rounding
+    assert exact[1] < 0.93 * euler_bernoulli_pinned(2, L, d)  # a real correction, no rounding
     np.testing.assert_allclose(f[:3], exact, rtol=2e-3)
 
 
@@ -92,12 +111,10 @@ def test_free_free_beam_and_rigid_modes(make_model):
 
 def test_mesh_convergence_rate_is_fourth_order(make_model):
     L, d = 2.0, 0.02
-    A, I = section(d)
     exact = timoshenko_pinned(3, L, d)
     hs, errs = [], []
     for n in (4, 6, 8, 12):
-        m = make_model(beam_toml(n, L, d, speed_rpm=1.0))
-        f = distinct(modal_analysis(linear_system(m, 0.0), n_modes=8).frequency_hz)
+        f = standstill_hz(make_model(beam_toml(n, L, d, speed_rpm=1.0)))
         hs.append(L / n)
         errs.append(abs(f[2] - exact) / exact)
     slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
@@ -119,13 +136,7 @@ def test_static_self_weight_of_pinned_beam(make_model):
 
 
 def test_matrix_properties(make_model):
-    disk = """
-[[disks]]
-node = 5
-mass_kg = 12.0
-Id_kg_m2 = 0.3
-Ip_kg_m2 = 0.55
-"""
+    disk = disk_toml(5, 12.0, 0.3, 0.55)
     m = make_model(beam_toml(10, 1.0, 0.05, bearings="free", disks=disk, d_in=0.02))
     st = assemble_structure(m)
     np.testing.assert_allclose(st.M, st.M.T, atol=1e-12)
@@ -156,14 +167,7 @@ Ip_kg_m2 = 0.55
 
 
 def test_gyroscopic_split_grows_with_speed(make_model):
-    disk = """
-[[disks]]
-node = 6
-mass_kg = 20.0
-Id_kg_m2 = 0.6
-Ip_kg_m2 = 1.2
-"""
-    m = make_model(beam_toml(12, 1.2, 0.05, disks=disk, speed_rpm=1.0))
+    m = make_model(beam_toml(12, 1.2, 0.05, disks=DISK_20KG, speed_rpm=1.0))
     splits = []
     for rpm in (0.0, 3000.0, 6000.0, 9000.0):
         r = modal_analysis(linear_system(m, rpm * np.pi / 30), n_modes=4)
@@ -178,15 +182,7 @@ Ip_kg_m2 = 1.2
 def test_critical_speed_from_campbell_matches_direct_root(make_model):
     from solver.linear.campbell import campbell
 
-    disk = """
-[[disks]]
-node = 6
-mass_kg = 20.0
-Id_kg_m2 = 0.6
-Ip_kg_m2 = 1.2
-"""
-    text = beam_toml(12, 1.2, 0.05, disks=disk, speed_rpm=1.0, k_bearing=1e7)
-    m = make_model(text)
+    m = make_model(beam_toml(12, 1.2, 0.05, disks=DISK_20KG, speed_rpm=1.0, k_bearing=1e7))
     speeds = np.linspace(1.0, 700.0, 40)
     res = campbell(m, speeds, n_modes=2)
     fw = [j for j in range(2) if res.whirl[-1, j] > 0][0]

@@ -55,31 +55,26 @@ def test_cli_modes_lists_the_mode_and_reports_the_filter():
 def _late_mode_rotor(make_model):
     """Rigid-ish disc rotor on bearings whose damping falls with speed: its bounce modes are
     overdamped at low speed and oscillate above ~1000 rpm."""
+    bearings = "".join(
+        f"""
+[[journal_bearings]]
+name = "{name}"
+node = {node}
+speed_rpm = [0.0, 1000.0, 2000.0, 3000.0]
+kxx_n_m = [2e6, 2e6, 2e6, 2e6]
+kzz_n_m = [3e6, 3e6, 3e6, 3e6]
+cxx_n_s_m = [2e5, 2e4, 5e2, 5e2]
+czz_n_s_m = [2e5, 2e4, 5e2, 5e2]
+"""
+        for name, node in (("A", 0), ("B", 6))
+    )  # two identical bearings, one at each end
     text = beam_toml(6, 0.6, 0.08, bearings="free", speed_rpm=3000.0, disks="""
 [[disks]]
 node = 3
 mass_kg = 50.0
 Id_kg_m2 = 0.5
 Ip_kg_m2 = 0.9
-""", extra="""
-[[journal_bearings]]
-name = "A"
-node = 0
-speed_rpm = [0.0, 1000.0, 2000.0, 3000.0]
-kxx_n_m = [2e6, 2e6, 2e6, 2e6]
-kzz_n_m = [3e6, 3e6, 3e6, 3e6]
-cxx_n_s_m = [2e5, 2e4, 5e2, 5e2]
-czz_n_s_m = [2e5, 2e4, 5e2, 5e2]
-
-[[journal_bearings]]
-name = "B"
-node = 6
-speed_rpm = [0.0, 1000.0, 2000.0, 3000.0]
-kxx_n_m = [2e6, 2e6, 2e6, 2e6]
-kzz_n_m = [3e6, 3e6, 3e6, 3e6]
-cxx_n_s_m = [2e5, 2e4, 5e2, 5e2]
-czz_n_s_m = [2e5, 2e4, 5e2, 5e2]
-""")  # fmt: skip
+""", extra=bearings)  # fmt: skip
     return make_model(text)
 
 

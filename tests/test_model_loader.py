@@ -112,3 +112,21 @@ def test_good_file_loads_with_si_units():
     assert m.speed_rad_s == pytest.approx(3000 * 3.141592653589793 / 30)
     assert m.length_m == pytest.approx(1.5)
     assert m.stations["left"] == 0 and m.node_of("right") == 6
+
+
+def test_node_references_resolve_alike_in_the_model_and_its_dof_map():
+    """RotorModel.node_of and DofMap.node are one resolution (solver.model.rotor.resolve_node):
+    an index, a digit string, a numpy integer, a station / bearing name; errors name the
+    reference and the valid range."""
+    import numpy as np
+
+    from solver.fe.dofs import DofMap
+
+    m = load_rotor(ASSETS / "examples" / "two_disk")  # 7 nodes, bearings "left"@0, "right"@6
+    dofs = DofMap.of(m)
+    for ref, node in ((3, 3), (" 4 ", 4), (np.int64(5), 5), ("left", 0), ("right", 6)):
+        assert m.node_of(ref) == dofs.node(ref) == node
+    for bad, problem in ((7, r"node 7 out of range 0\.\.6"), ("mid", r"'mid' \(stations: left")):
+        for resolve in (m.node_of, dofs.node):
+            with pytest.raises(ValueError, match=problem):
+                resolve(bad)

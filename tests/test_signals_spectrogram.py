@@ -66,3 +66,33 @@ def test_errors():
         spectrogram(x, FS, nperseg=1000, parameter=np.zeros(5))
     with pytest.raises(ValueError, match="no swept parameter"):
         waterfall(spectrogram(x, FS, nperseg=1000), 4, axis="parameter")
+
+
+@pytest.mark.parametrize("nperseg", [512, 511])  # even: a Nyquist bin; odd: none
+def test_spectrogram_segments_are_the_welch_segments_of_h1(nperseg):
+    """Both cut the record the same way (solver.signals.frf.welch_segments), so the H1
+    input PSD is the segment average of the spectrogram's power: with S1 = sum w,
+    S2 = sum w^2, G_xx = mean(A^2) S1^2 / (2 fs S2), and twice that at DC and Nyquist,
+    which the one-sided amplitude and PSD each leave unfolded."""
+    from solver.signals import h1_frf
+    from solver.signals.windows import get_window
+
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal(20_000)
+    kw = dict(nperseg=nperseg, overlap=0.3, window="hann", t_start_s=0.75, t_end_s=9.1)
+    sg = spectrogram(x, FS, **kw)
+    g = h1_frf(x, x, FS, **kw)
+    assert sg.time_s.size == g.n_averages
+    w = get_window("hann").samples(nperseg)
+    fold = np.full(sg.freq_hz.size, 0.5)
+    fold[0] = 1.0
+    if nperseg % 2 == 0:
+        fold[-1] = 1.0
+    expected = np.mean(sg.amplitude**2, axis=0) * fold * w.sum() ** 2 / (FS * (w @ w))
+    np.testing.assert_allclose(g.gxx, expected, rtol=1e-10)
+    for bad in (dict(overlap=1.0), dict(nperseg=10**6), dict(t_start_s=-1.0)):
+        with pytest.raises(ValueError) as a:
+            spectrogram(x, FS, **{**kw, **bad})
+        with pytest.raises(ValueError) as b:
+            h1_frf(x, x, FS, **{**kw, **bad})
+        assert str(a.value) == str(b.value)

@@ -1,14 +1,29 @@
-"""Shared pieces of the CLI: model option, output options, JSON emission."""
+"""Shared pieces of the CLI: model option, output options, speed, plots, JSON emission."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 from pathlib import Path
 from typing import Any
 
+from solver.model.rotor import RPM
 from solver.paths import default_model_path
 from solver.records import to_jsonable
+
+
+def add_command(sub: argparse._SubParsersAction, name: str, func, **parser_kw):
+    """A sub-command on a model: ``--model``, ``--json`` and ``--plot``, run by ``func``.
+
+    ``parser_kw`` (``help``, ``description``, ...) go to ``add_parser``; the command's own
+    options are added to the returned parser after these three.
+    """
+    p = sub.add_parser(name, **parser_kw)
+    add_model_arg(p)
+    add_output_args(p)
+    p.set_defaults(func=func)
+    return p
 
 
 def add_model_arg(p: argparse.ArgumentParser) -> None:
@@ -25,8 +40,33 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", type=Path, metavar="DIR", default=None, help="write PNG plots to DIR")
 
 
+def add_speed_arg(p: argparse.ArgumentParser, help: str = "speed (default: model's)") -> None:
+    p.add_argument("--speed-rpm", type=float, default=None, help=help)
+
+
 def model_path(args: argparse.Namespace) -> Path:
     return args.model if args.model is not None else default_model_path()
+
+
+def machine_from_args(args: argparse.Namespace):
+    """The rotor + thrust-bearing machine of ``--model``, its collar moved by
+    ``--collar-node`` where given (:func:`solver.coupled.load_machine`)."""
+    from solver.coupled import load_machine
+
+    return load_machine(model_path(args), collar_node=getattr(args, "collar_node", None))
+
+
+def speed_rad_s(args: argparse.Namespace, rotor) -> float:
+    """``--speed-rpm`` in rad/s, else the operating speed of ``rotor`` (a RotorModel)."""
+    rpm = getattr(args, "speed_rpm", None)
+    return rotor.speed_rad_s if rpm is None else rpm * RPM
+
+
+def progress_bar(args: argparse.Namespace, total: int, desc: str, unit: str):
+    """A tqdm bar that clears itself when done and stays silent under ``--json``."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, disable=args.json, leave=False)
 
 
 def emit_json(obj: dict) -> None:
@@ -49,6 +89,18 @@ def plot_dir(args: argparse.Namespace) -> Path | None:
         return None
     args.plot.mkdir(parents=True, exist_ok=True)
     return args.plot
+
+
+def write_plots(args: argparse.Namespace, figure: str, *a, **kw) -> None:
+    """With ``--plot DIR``: call ``figure`` (``MODULE.FUNCTION`` of :mod:`solver.plots`) as
+    ``FUNCTION(*a, DIR, **kw)`` and print ``wrote PATH`` for the file or each of the files it
+    returns. The module is imported only then (matplotlib is slow to import)."""
+    if (d := plot_dir(args)) is None:
+        return
+    module, name = figure.rsplit(".", 1)
+    written = getattr(importlib.import_module(f"solver.plots.{module}"), name)(*a, d, **kw)
+    for f in [written] if isinstance(written, (str, Path)) else written:
+        print(f"wrote {f}")
 
 
 def add_force_model_arg(p: argparse.ArgumentParser) -> None:

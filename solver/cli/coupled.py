@@ -8,80 +8,71 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from tqdm import tqdm
 
 from solver.cli.common import (
+    add_command,
     add_force_model_arg,
-    add_model_arg,
-    add_output_args,
+    add_speed_arg,
     emit_json,
     force_model_from_args,
     format_table,
-    model_path,
-    plot_dir,
+    machine_from_args,
+    progress_bar,
+    speed_rad_s,
+    write_plots,
 )
 from solver.model.rotor import RPM
 from solver.records import equilibrium_record, mode_records, pad_records
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("equilibrium", help="coupled static equilibrium at a static axial load")
-    add_model_arg(p)
-    add_output_args(p)
+    p = add_command(
+        sub,
+        "equilibrium",
+        cmd_equilibrium,
+        help="coupled static equilibrium at a static axial load",
+    )
     p.add_argument(
         "--load-kn",
         type=float,
         required=True,
         help="static axial load, kN (negative toward -y: the direct side carries it)",
     )
-    p.add_argument(
-        "--collar-node", type=int, default=None, help="thrust collar node (default: model's)"
-    )
-    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
-    add_force_model_arg(p)
-    p.set_defaults(func=cmd_equilibrium)
+    _add_machine_args(p)
 
-    p = sub.add_parser(
-        "load-sweep", help="equilibrium, K/C, coupled modes versus static axial load"
+    p = add_command(
+        sub,
+        "load-sweep",
+        cmd_load_sweep,
+        help="equilibrium, K/C, coupled modes versus static axial load",
     )
-    add_model_arg(p)
-    add_output_args(p)
     p.add_argument("--load-min-kn", type=float, default=-200.0)
     p.add_argument("--load-max-kn", type=float, default=50.0)
     p.add_argument("--n-loads", type=int, default=31, help="number of loads (default 31)")
     p.add_argument("--n-modes", type=int, default=12, help="tracked modes (default 12)")
+    _add_machine_args(p)
+
+
+def _add_machine_args(p) -> None:
+    """Collar node, speed and thrust-film force model of the rotor + thrust-bearing machine."""
     p.add_argument(
         "--collar-node", type=int, default=None, help="thrust collar node (default: model's)"
     )
-    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    add_speed_arg(p)
     add_force_model_arg(p)
-    p.set_defaults(func=cmd_load_sweep)
-
-
-def _machine(args):
-    from solver.coupled import load_machine
-
-    return load_machine(model_path(args), collar_node=args.collar_node)
-
-
-def _speed(args, machine) -> float:
-    return machine.rotor.speed_rad_s if args.speed_rpm is None else args.speed_rpm * RPM
 
 
 def cmd_equilibrium(args) -> int:
     from solver.coupled import coupled_equilibrium, hinged_context
 
-    m = _machine(args)
+    m = machine_from_args(args)
     ctx = hinged_context(m)
-    speed = _speed(args, m)
+    speed = speed_rad_s(args, m.rotor)
     fm = force_model_from_args(args, m.thrust, speed, args.load_kn * 1e3)
     eq = coupled_equilibrium(m, args.load_kn * 1e3, speed_rad_s=speed, context=ctx, force_model=fm)
     a, b = ctx.collar_dofs
     free_rot = ctx.q0[[a, b]]
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.coupled import plot_equilibrium_line
-
-        print(f"wrote {plot_equilibrium_line(m, eq, ctx.q0, d)}")
+    write_plots(args, "coupled.plot_equilibrium_line", m, eq, ctx.q0)
     if args.json:
         out = equilibrium_record(eq)
         out.update(
@@ -103,7 +94,7 @@ def cmd_equilibrium(args) -> int:
     print(
         f"{m.rotor.name}: coupled equilibrium at {eq.load_n / 1e3:.1f} kN, "
         f"collar node {m.collar_node}, "
-        f"{_speed(args, m) / RPM:.0f} rpm"
+        f"{speed / RPM:.0f} rpm"
     )
     rows = [
         ["y (axial position)", f"{eq.y_m * 1e6:.3f} um", "-"],
@@ -133,33 +124,28 @@ def cmd_load_sweep(args) -> int:
     from solver.coupled import load_sweep
     from solver.model.rotor import node_labels
 
-    m = _machine(args)
+    m = machine_from_args(args)
+    speed = speed_rad_s(args, m.rotor)
     loads = np.linspace(args.load_min_kn, args.load_max_kn, args.n_loads) * 1e3
     if not np.any(np.isclose(loads, 0.0)) and args.load_min_kn < 0 < args.load_max_kn:
         loads = np.sort(np.append(loads, 0.0))
-    with tqdm(
-        total=loads.size, desc="load sweep", unit="load", disable=args.json, leave=False
-    ) as bar:
+    with progress_bar(args, loads.size, "load sweep", "load") as bar:
         sw = load_sweep(
             m,
             loads,
-            speed_rad_s=_speed(args, m),
+            speed_rad_s=speed,
             n_modes=args.n_modes,
             progress=lambda i, n: bar.update(1),
-            force_model=force_model_from_args(args, m.thrust, _speed(args, m)),
+            force_model=force_model_from_args(args, m.thrust, speed),
         )
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.coupled import plot_load_sweep
-
-        for f in plot_load_sweep(sw, d):
-            print(f"wrote {f}")
+    write_plots(args, "coupled.plot_load_sweep", sw)
     if args.json:
         regions = node_labels(m.rotor)
         M = sw.points[0].system.M
         emit_json(
             {
                 "collar_node": m.collar_node,
-                "speed_rad_s": _speed(args, m),
+                "speed_rad_s": speed,
                 "timings_s": sw.timings_s,
                 "points": [
                     {
@@ -193,7 +179,7 @@ def cmd_load_sweep(args) -> int:
     print(
         f"{m.rotor.name}: load sweep {loads[0] / 1e3:.0f}..{loads[-1] / 1e3:.0f} kN "
         f"({loads.size} loads), "
-        f"collar node {m.collar_node}, {_speed(args, m) / RPM:.0f} rpm"
+        f"collar node {m.collar_node}, {speed / RPM:.0f} rpm"
     )
     rows = [
         [f"{F / 1e3:.1f}", y * 1e6, th * 1e6, mx, fa, ha, ua * 1e6]

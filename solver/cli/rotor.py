@@ -6,32 +6,29 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from tqdm import tqdm
 
 from solver.cli.common import (
+    add_command,
     add_force_model_arg,
-    add_model_arg,
-    add_output_args,
+    add_speed_arg,
     emit_json,
     force_model_from_args,
     format_table,
+    machine_from_args,
     model_path,
-    plot_dir,
+    progress_bar,
+    speed_rad_s,
+    write_plots,
 )
 from solver.model.rotor import RPM, load_rotor
 from solver.records import equilibrium_record, mode_records, shape_record
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("model", help="model summary and element-length check (SPEC §2)")
-    add_model_arg(p)
-    add_output_args(p)
-    p.set_defaults(func=cmd_model)
+    add_command(sub, "model", cmd_model, help="model summary and element-length check (SPEC §2)")
 
-    p = sub.add_parser("modes", help="damped complex modes at a speed")
-    add_model_arg(p)
-    add_output_args(p)
-    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    p = add_command(sub, "modes", cmd_modes, help="damped complex modes at a speed")
+    add_speed_arg(p)
     p.add_argument("--n-modes", type=int, default=12, help="number of modes (default 12)")
     p.add_argument("--fmax-hz", type=float, default=None, help="only modes below this frequency")
     p.add_argument(
@@ -49,48 +46,41 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="shape normalisation for --shapes and plots (SPEC §5)",
     )
     _add_coupled_args(p)
-    p.set_defaults(func=cmd_modes)
 
-    p = sub.add_parser("campbell", help="Campbell diagram over a speed range (MAC tracking)")
-    add_model_arg(p)
-    add_output_args(p)
+    p = add_command(
+        sub, "campbell", cmd_campbell, help="Campbell diagram over a speed range (MAC tracking)"
+    )
     p.add_argument("--rpm-min", type=float, default=0.0)
     p.add_argument("--rpm-max", type=float, default=4800.0)
     p.add_argument("--n-speeds", type=int, default=50)
     p.add_argument("--n-modes", type=int, default=12)
-    p.set_defaults(func=cmd_campbell)
 
-    p = sub.add_parser(
-        "unbalance", help="unbalance response versus speed; orbits and shape at a speed"
+    p = add_command(
+        sub,
+        "unbalance",
+        cmd_unbalance,
+        help="unbalance response versus speed; orbits and shape at a speed",
     )
-    add_model_arg(p)
-    add_output_args(p)
     p.add_argument("--rpm-min", type=float, default=300.0)
     p.add_argument("--rpm-max", type=float, default=4800.0)
     p.add_argument("--n-speeds", type=int, default=500)
-    p.add_argument(
-        "--speed-rpm",
-        type=float,
-        default=None,
-        help="speed for orbits and deflected shape (default: model's)",
-    )
+    add_speed_arg(p, help="speed for orbits and deflected shape (default: model's)")
     p.add_argument(
         "--nodes",
         default=None,
         help="comma-separated nodes/stations to report (default: bearings + unbalance nodes)",
     )
-    p.set_defaults(func=cmd_unbalance)
 
-    p = sub.add_parser(
-        "static", help="gravity deflection with journals as hinges; bearing reactions"
+    add_command(
+        sub,
+        "static",
+        cmd_static,
+        help="gravity deflection with journals as hinges; bearing reactions",
     )
-    add_model_arg(p)
-    add_output_args(p)
-    p.set_defaults(func=cmd_static)
 
-    p = sub.add_parser("frf", help="harmonic frequency-response function between two DOFs")
-    add_model_arg(p)
-    add_output_args(p)
+    p = add_command(
+        sub, "frf", cmd_frf, help="harmonic frequency-response function between two DOFs"
+    )
     p.add_argument(
         "--in",
         dest="in_dof",
@@ -99,17 +89,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(default: w at the first journal bearing)",
     )
     p.add_argument("--out", dest="out_dof", default=None, help="output DOF (default: same as --in)")
-    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    add_speed_arg(p)
     p.add_argument("--fmin-hz", type=float, default=1.0)
     p.add_argument("--fmax-hz", type=float, default=120.0)
     p.add_argument("--n-freq", type=int, default=1000)
     _add_coupled_args(p)
-    p.set_defaults(func=cmd_frf)
 
-    p = sub.add_parser("calibration", help="model versus the reference study (SPEC §1 table)")
-    add_model_arg(p)
-    add_output_args(p)
-    p.set_defaults(func=cmd_calibration)
+    add_command(
+        sub, "calibration", cmd_calibration, help="model versus the reference study (SPEC §1 table)"
+    )
 
 
 def _add_coupled_args(p: argparse.ArgumentParser) -> None:
@@ -142,20 +130,10 @@ def _operating_point(args, model, speed, **kw):
                 "--collar-node needs --load-kn (it only matters with the thrust bearing)"
             )
         return operating_point(model, None, None, speed, **kw)
-    from solver.coupled import load_machine
-
-    machine = load_machine(model_path(args), collar_node=args.collar_node)
+    machine = machine_from_args(args)
     s = machine.rotor.speed_rad_s if speed is None else speed
     fm = force_model_from_args(args, machine.thrust, s, args.load_kn * 1e3)
     return operating_point(machine.rotor, machine, args.load_kn * 1e3, speed, force_model=fm, **kw)
-
-
-def args_n_modes(args) -> int:
-    return getattr(args, "n_modes", 12) or 12
-
-
-def _speed(args, model) -> float:
-    return model.speed_rad_s if getattr(args, "speed_rpm", None) is None else args.speed_rpm * RPM
 
 
 # ---------------------------------------------------------------------------------------
@@ -221,7 +199,7 @@ def cmd_modes(args) -> int:
     from solver.model.rotor import node_labels
 
     model = load_rotor(model_path(args))
-    speed = _speed(args, model)
+    speed = speed_rad_s(args, model)
     st = assemble_structure(model)
     op = _operating_point(
         args, model, speed, n_modes=args.n_modes, fmax_hz=args.fmax_hz, h_max=args.h_max
@@ -243,11 +221,7 @@ def cmd_modes(args) -> int:
     if args.shapes:
         for k, r in enumerate(rows):
             r["shape"] = shape_record(modes, k, args.normalize)
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.rotor import plot_mode_shapes
-
-        for f in plot_mode_shapes(model, modes, d, normalize=args.normalize):
-            print(f"wrote {f}")
+    write_plots(args, "rotor.plot_mode_shapes", model, modes, normalize=args.normalize)
     if args.json:
         out = {
             "speed_rad_s": speed,
@@ -317,14 +291,9 @@ def cmd_campbell(args) -> int:
 
     model = load_rotor(model_path(args))
     speeds = np.linspace(args.rpm_min, args.rpm_max, args.n_speeds) * RPM
-    with tqdm(
-        total=speeds.size, desc="campbell", unit="speed", disable=args.json, leave=False
-    ) as bar:
+    with progress_bar(args, speeds.size, "campbell", "speed") as bar:
         res = campbell(model, speeds, args.n_modes, progress=lambda i, n: bar.update(1))
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.rotor import plot_campbell
-
-        print(f"wrote {plot_campbell(res, d)}")
+    write_plots(args, "rotor.plot_campbell", res)
     if args.json:
         emit_json(
             {
@@ -381,13 +350,11 @@ def cmd_unbalance(args) -> int:
     if not model.unbalances:
         raise SystemExit(f"ssv: {model.source} defines no unbalances")
     speeds = np.linspace(args.rpm_min, args.rpm_max, args.n_speeds) * RPM
-    op = _speed(args, model)
+    op = speed_rad_s(args, model)
     if not np.any(np.isclose(speeds, op)):
         speeds = np.sort(np.append(speeds, op))
     k_op = int(np.argmin(np.abs(speeds - op)))
-    with tqdm(
-        total=speeds.size, desc="unbalance", unit="speed", disable=args.json, leave=False
-    ) as bar:
+    with progress_bar(args, speeds.size, "unbalance", "speed") as bar:
         res = unbalance_response(model, speeds, progress=lambda i, n: bar.update(i - bar.n))
     nodes = _report_nodes(args, model)
     names = {v: k for k, v in model.stations.items()}
@@ -408,11 +375,7 @@ def cmd_unbalance(args) -> int:
                 "major_axis_angle_rad": o.angle_rad,
             }
         )
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.rotor import plot_unbalance
-
-        for f in plot_unbalance(model, res, nodes, k_op, d):
-            print(f"wrote {f}")
+    write_plots(args, "rotor.plot_unbalance", model, res, nodes, k_op)
     if args.json:
         X = res.X
         emit_json(
@@ -481,10 +444,7 @@ def cmd_static(args) -> int:
 
     model = load_rotor(model_path(args))
     r = static_deflection(model)
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.rotor import plot_static
-
-        print(f"wrote {plot_static(model, r, d)}")
+    write_plots(args, "rotor.plot_static", model, r)
     if args.json:
         emit_json(
             {
@@ -537,7 +497,7 @@ def cmd_frf(args) -> int:
     from solver.linear.harmonic import frf
 
     model = load_rotor(model_path(args))
-    speed = _speed(args, model)
+    speed = speed_rad_s(args, model)
     if args.in_dof is None:
         args.in_dof = f"w@{model.bearings[0].name}" if model.bearings else "w@0"
     i_in = parse_dof(model, args.in_dof)
@@ -551,10 +511,7 @@ def cmd_frf(args) -> int:
     from scipy.signal import find_peaks
 
     pk, _ = find_peaks(amp)
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.rotor import plot_frf
-
-        print(f"wrote {plot_frf(res, f'{out_txt} / {args.in_dof}', d)}")
+    write_plots(args, "rotor.plot_frf", res, f"{out_txt} / {args.in_dof}")
     if args.json:
         out = {
             "input": args.in_dof,

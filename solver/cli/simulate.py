@@ -18,15 +18,15 @@ import math
 from pathlib import Path
 
 from solver.cli.common import (
+    add_command,
     add_force_model_arg,
-    add_model_arg,
-    add_output_args,
+    add_speed_arg,
     emit_json,
     force_model_from_args,
-    model_path,
+    machine_from_args,
     plot_dir,
+    speed_rad_s,
 )
-from solver.model.rotor import RPM
 
 # solver.transient.METHODS plus auto (kept literal: building the parser imports no solver)
 METHOD_NAMES = ("auto", "rk45", "etd1", "etd2", "etd4", "etd2i", "etd4i")
@@ -92,15 +92,15 @@ def parse_load_ramp(text: str):
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "simulate",
+        cmd_simulate,
         help="nonlinear time integration (rotor + thrust film) -> time-history file",
         description="Time integration of the rotor on its journals with the nonlinear "
         "thrust-film forces on the collar, from the coupled static equilibrium. The record "
         "is written in the ssv-time-history format (docs/time_history_format.md).",
     )
-    add_model_arg(p)
-    add_output_args(p)
     p.add_argument("--load-kn", type=float, default=None,
                    help="static axial load, kN (negative toward -y); default: the ramp's "
                    "start, else required")  # fmt: skip
@@ -135,12 +135,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-step-s", type=float, default=1e-4, help="largest step, s (1e-4)")
     p.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (rk45)")
     p.add_argument("--output-hz", type=float, default=2000.0, help="output rate (2000 Hz)")
-    p.add_argument("--speed-rpm", type=float, default=None, help="speed (default: model's)")
+    add_speed_arg(p)
     p.add_argument("--collar-node", type=int, default=None, help="thrust collar node")
     p.add_argument("--out", type=Path, default=Path("simulation.npz"),
                    help="time-history file, .npz or .csv (default simulation.npz)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_simulate)
 
 
 def excitations_of(args) -> list:
@@ -189,7 +188,7 @@ def simulate_arguments(args: argparse.Namespace, machine) -> dict:
         load_n = args.load_ramp.from_n
     else:
         load_n = args.load_kn * 1e3
-    speed = machine.rotor.speed_rad_s if args.speed_rpm is None else args.speed_rpm * RPM
+    speed = speed_rad_s(args, machine.rotor)
     options = force_model_options(args.force_model, damping=not args.no_thrust_damping)
     if options:
         lin_load = args.linear_load_kn * 1e3 if args.linear_load_kn is not None else load_n
@@ -207,11 +206,10 @@ def simulate_arguments(args: argparse.Namespace, machine) -> dict:
 
 
 def cmd_simulate(args) -> int:
-    from solver.coupled import load_machine
     from solver.signals.records import write_time_history
     from solver.transient import simulate
 
-    machine = load_machine(model_path(args), collar_node=args.collar_node)
+    machine = machine_from_args(args)
     kwargs = simulate_arguments(args, machine)
     bar = None
     progress = None

@@ -12,19 +12,18 @@ import argparse
 
 import numpy as np
 
-from solver.cli.common import add_model_arg, add_output_args, emit_json, format_table, plot_dir
-from solver.cli.common import model_path as _model_path
+from solver.cli.common import add_command, emit_json, format_table, machine_from_args, write_plots
 
 SURROGATES = ("interpolator", "ann", "similarity")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "surrogate-report",
+        cmd_report,
         help="force-model accuracy, cost, S-curve and axial frequency against Reynolds",
     )
-    add_model_arg(p)
-    add_output_args(p)
     p.add_argument("--models", default=",".join(SURROGATES),
                    help=f"comma-separated force models (default {','.join(SURROGATES)}; "
                    "also linear)")  # fmt: skip
@@ -33,16 +32,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, help="processes for the Reynolds states")
     p.add_argument("--n-loads", type=int, default=11, help="loads of the S-curve comparison")
     p.add_argument("--no-statics", action="store_true", help="skip the S-curve comparison")
-    p.set_defaults(func=cmd_report)
 
 
 def cmd_report(args) -> int:
-    from solver.coupled import load_machine
     from solver.fe.assembly import assemble_structure
     from solver.forces import ReynoldsForceModel, make_force_model
     from solver.forces.report import accuracy, cost_per_state, reynolds_test_set, static_curve
 
-    machine = load_machine(_model_path(args))
+    machine = machine_from_args(args)
     spec, speed = machine.thrust, machine.rotor.speed_rad_s
     mass = assemble_structure(machine.rotor).total_mass_kg
     models, missing = {}, {}
@@ -65,11 +62,7 @@ def cmd_report(args) -> int:
                                                       loads, mass, tilt)  # fmt: skip
             for name, fm in models.items():
                 curves[(name, tilt)] = static_curve(fm, spec, speed, loads, mass, tilt)
-    if (d := plot_dir(args)) is not None:
-        from solver.plots.forces import plot_error_maps
-
-        for f in plot_error_maps({n: v[0] for n, v in acc.items()}, d):
-            print(f"wrote {f}")
+    write_plots(args, "forces.plot_error_maps", {n: v[0] for n, v in acc.items()})
     if args.json:
         emit_json({
             "speed_rad_s": speed, "n_test": int(len(ts.states)), "n_test_ok": int(ts.ok.sum()),

@@ -15,6 +15,7 @@ from solver.cli.common import (
     add_force_model_arg,
     add_model_arg,
     add_output_args,
+    add_speed_arg,
     emit_json,
     force_model_from_args,
     format_table,
@@ -92,7 +93,7 @@ def _spec(args):
 
 def _common(p: argparse.ArgumentParser) -> None:
     add_model_arg(p)
-    p.add_argument("--speed-rpm", type=float, default=None, help=_SPEED_HELP)
+    add_speed_arg(p, help=_SPEED_HELP)
     p.add_argument(
         "--viscosity",
         type=float,

@@ -14,6 +14,8 @@ from types import MappingProxyType
 
 import numpy as np
 
+from solver.model.rotor import resolve_node
+
 COMPONENTS = ("u", "w", "theta", "psi")
 
 
@@ -43,16 +45,8 @@ class DofMap:
         return 4 * self.n_nodes
 
     def node(self, ref: str | int) -> int:
-        if isinstance(ref, (int, np.integer)) or (isinstance(ref, str) and ref.strip().isdigit()):
-            n = int(ref)
-            if not 0 <= n < self.n_nodes:
-                raise ValueError(f"node {n} out of range 0..{self.n_nodes - 1}")
-            return n
-        if ref in self.stations:
-            return self.stations[ref]
-        raise ValueError(
-            f"unknown node or station {ref!r} (stations: {', '.join(sorted(self.stations))})"
-        )
+        """A node index from an integer, a digit string or a station / bearing name."""
+        return resolve_node(ref, self.n_nodes, self.stations)
 
     def index(self, comp: str, node: str | int | None = None) -> int:
         """Index of ``comp`` at ``node``, or of a name ``COMPONENT@NODE`` / ``axial``."""

@@ -11,6 +11,7 @@ never write results onto it.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -169,16 +170,22 @@ class RotorModel:
         )
 
     def node_of(self, ref: str | int) -> int:
-        """A node index from an integer, a digit string, a station or a bearing name."""
-        if isinstance(ref, int) or (isinstance(ref, str) and ref.strip().isdigit()):
-            n = int(ref)
-            if not 0 <= n < self.n_nodes:
-                raise ValueError(f"node {n} out of range 0..{self.n_nodes - 1}")
-            return n
-        if ref in self.stations:
-            return self.stations[ref]
-        names = sorted(self.stations)
-        raise ValueError(f"unknown node or station {ref!r} (stations: {', '.join(names)})")
+        """A node index from an integer, a digit string, a station or a bearing name (the
+        loader lists every bearing among the stations): :func:`resolve_node`."""
+        return resolve_node(ref, self.n_nodes, self.stations)
+
+
+def resolve_node(ref: str | int, n_nodes: int, stations: Mapping[str, int]) -> int:
+    """The node index ``ref`` names: an integer or digit string in ``0 .. n_nodes - 1``, or a
+    key of ``stations``; ``ValueError`` naming the reference otherwise."""
+    if isinstance(ref, (int, np.integer)) or (isinstance(ref, str) and ref.strip().isdigit()):
+        n = int(ref)
+        if not 0 <= n < n_nodes:
+            raise ValueError(f"node {n} out of range 0..{n_nodes - 1}")
+        return n
+    if ref in stations:
+        return stations[ref]
+    raise ValueError(f"unknown node or station {ref!r} (stations: {', '.join(sorted(stations))})")
 
 
 # ---------------------------------------------------------------------------------------
@@ -411,26 +418,21 @@ def _read_bearing(t: Table, node) -> JournalBearing:
     for idx, comp in enumerate(_COEFFS):
         i, j = divmod(idx, 2)
         direct = comp in ("xx", "zz")
-        k[:, i, j] = t.floats(
-            f"k{comp}_n_m",
-            None if direct else [0.0] * m,
-            length=m,
-            scalar_ok=True,
-            positive=direct,
-            min=None if direct else -LIMITS["stiffness_n_m"][1],
-            max=LIMITS["stiffness_n_m"][1],
-            unit="N/m",
-        )
-        c[:, i, j] = t.floats(
-            f"c{comp}_n_s_m",
-            None if direct else [0.0] * m,
-            length=m,
-            scalar_ok=True,
-            nonneg=direct,
-            min=None if direct else -LIMITS["damping_n_s_m"][1],
-            max=LIMITS["damping_n_s_m"][1],
-            unit="N s/m",
-        )
+        for arr, key, limit, unit, strict in (
+            (k, f"k{comp}_n_m", "stiffness_n_m", "N/m", True),  # direct stiffness > 0
+            (c, f"c{comp}_n_s_m", "damping_n_s_m", "N s/m", False),  # direct damping >= 0
+        ):  # cross terms default to 0 and may be negative
+            arr[:, i, j] = t.floats(
+                key,
+                None if direct else [0.0] * m,
+                length=m,
+                scalar_ok=True,
+                min=None if direct else -LIMITS[limit][1],
+                max=LIMITS[limit][1],
+                positive=direct and strict,
+                nonneg=direct and not strict,
+                unit=unit,
+            )
     t.finish()
     return JournalBearing(name=name, node=n, table=BearingTable(speeds * RPM, k, c))
 

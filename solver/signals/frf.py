@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from solver.signals.spectrum import detrended, window_indices
+from solver.signals.spectrum import detrended, one_sided_scale, window_indices
 from solver.signals.windows import Window, get_window
 
 MODE_METHODS = ("peak", "phase_slope")
@@ -87,6 +87,33 @@ def segment_spectra(
     return np.fft.rfft(detrended(segs, detrend) * window, axis=-1)
 
 
+def welch_segments(
+    n_total: int,
+    fs_hz: float,
+    t0_s: float,
+    t_start_s: float | None,
+    t_end_s: float | None,
+    nperseg: int,
+    overlap: float,
+    window: str | Window,
+) -> tuple[int, int, Window, np.ndarray, int]:
+    """How a record of ``n_total`` samples is cut into overlapping segments (Welch 1967).
+
+    Returns ``(i0, i1, window, w, step)``: the analysed samples ``[i0, i1)``
+    (:func:`~solver.signals.spectrum.window_indices`), the window and its ``nperseg``
+    samples ``w``, and the segment step ``nperseg - round(overlap * nperseg)`` (>= 1).
+    Raises ``ValueError`` for an overlap outside [0, 1) or ``nperseg`` outside
+    ``[2, i1 - i0]``.
+    """
+    if not 0.0 <= overlap < 1.0:
+        raise ValueError(f"overlap must be in [0, 1), got {overlap}")
+    i0, i1 = window_indices(n_total, fs_hz, t0_s, t_start_s, t_end_s)
+    if not 2 <= nperseg <= i1 - i0:
+        raise ValueError(f"nperseg = {nperseg} must be in [2, {i1 - i0}] (samples analysed)")
+    win = get_window(window)
+    return i0, i1, win, win.samples(nperseg), max(1, nperseg - int(round(overlap * nperseg)))
+
+
 def h1_frf(
     x: np.ndarray,
     y: np.ndarray,
@@ -114,14 +141,9 @@ def h1_frf(
     y = np.asarray(y, dtype=float)
     if x.ndim != 1 or y.shape[-1] != x.shape[0]:
         raise ValueError(f"x must be (n,) and y (..., n); got {x.shape} and {y.shape}")
-    if not 0.0 <= overlap < 1.0:
-        raise ValueError(f"overlap must be in [0, 1), got {overlap}")
-    i0, i1 = window_indices(x.size, fs_hz, t0_s, t_start_s, t_end_s)
-    if not 2 <= nperseg <= i1 - i0:
-        raise ValueError(f"nperseg = {nperseg} must be in [2, {i1 - i0}] (samples analysed)")
-    win = get_window(window)
-    w = win.samples(nperseg)
-    step = max(1, nperseg - int(round(overlap * nperseg)))
+    i0, i1, win, w, step = welch_segments(
+        x.size, fs_hz, t0_s, t_start_s, t_end_s, nperseg, overlap, window
+    )
     xs = x[i0:i1]
     ys = y[..., i0:i1]
     if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(ys))):
@@ -129,10 +151,7 @@ def h1_frf(
     X = segment_spectra(xs, nperseg, step, w, detrend)
     Y = segment_spectra(ys, nperseg, step, w, detrend)
     n_d = X.shape[0]
-    scale = np.full(X.shape[-1], 2.0 / (fs_hz * float(w @ w) * n_d))
-    scale[0] *= 0.5
-    if nperseg % 2 == 0:
-        scale[-1] *= 0.5
+    scale = one_sided_scale(nperseg, 2.0 / (fs_hz * float(w @ w) * n_d))
     gxx = scale * np.sum(np.abs(X) ** 2, axis=0)
     gyy = scale * np.sum(np.abs(Y) ** 2, axis=-2)
     gxy = scale * np.sum(np.conj(X) * Y, axis=-2)

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.signals.frf import segment_spectra
-from solver.signals.spectrum import window_indices
-from solver.signals.windows import Window, get_window
+from solver.signals.frf import segment_spectra, welch_segments
+from solver.signals.spectrum import one_sided_scale
+from solver.signals.windows import Window
 
 
 @dataclass(frozen=True)
@@ -71,23 +71,15 @@ def spectrogram(
         parameter: swept parameter sampled with ``x``, shape ``(n,)`` (e.g. static load, N).
     """
     x = np.asarray(x, dtype=float)
-    if not 0.0 <= overlap < 1.0:
-        raise ValueError(f"overlap must be in [0, 1), got {overlap}")
-    i0, i1 = window_indices(x.shape[-1], fs_hz, t0_s, t_start_s, t_end_s)
-    if not 2 <= nperseg <= i1 - i0:
-        raise ValueError(f"nperseg = {nperseg} must be in [2, {i1 - i0}] (samples analysed)")
-    win = get_window(window)
-    w = win.samples(nperseg)
-    step = max(1, nperseg - int(round(overlap * nperseg)))
+    i0, i1, win, w, step = welch_segments(
+        x.shape[-1], fs_hz, t0_s, t_start_s, t_end_s, nperseg, overlap, window
+    )
     seg = x[..., i0:i1]
     if not np.all(np.isfinite(seg)):
         raise ValueError("x holds non-finite samples in the analysed window")
     X = segment_spectra(seg, nperseg, step, w, detrend)
     n_seg = X.shape[-2]
-    scale = np.full(X.shape[-1], 2.0 / w.sum())
-    scale[0] *= 0.5
-    if nperseg % 2 == 0:
-        scale[-1] *= 0.5
+    scale = one_sided_scale(nperseg, 2.0 / w.sum())
     starts = i0 + step * np.arange(n_seg)
     par = None
     if parameter is not None:

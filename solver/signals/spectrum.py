@@ -122,6 +122,17 @@ def detrended(x: np.ndarray, mode: str) -> np.ndarray:
     raise ValueError(f"unknown detrend {mode!r}; choose one of {', '.join(DETRENDS)}")
 
 
+def one_sided_scale(n_fft: int, interior: float) -> np.ndarray:
+    """Per-bin factors ``(n_fft // 2 + 1,)`` of a one-sided spectrum of an ``n_fft``-point
+    real DFT: ``interior`` at the bins folded with their negative-frequency twins, half of
+    it at DC and, for even ``n_fft``, at Nyquist, which have no twin."""
+    scale = np.full(n_fft // 2 + 1, interior)
+    scale[0] *= 0.5
+    if n_fft % 2 == 0:
+        scale[-1] *= 0.5
+    return scale
+
+
 def amplitude_spectrum(
     x: np.ndarray,
     fs_hz: float,
@@ -167,10 +178,7 @@ def amplitude_spectrum(
     n_fft = int(pad_factor) * n
     X = np.fft.rfft(detrended(seg, detrend) * w, n=n_fft, axis=-1)
     s1 = w.sum()
-    scale = np.full(X.shape[-1], 2.0 / s1)
-    scale[0] = 1.0 / s1
-    if n_fft % 2 == 0:
-        scale[-1] = 1.0 / s1
+    scale = one_sided_scale(n_fft, 2.0 / s1)
     return Spectrum(
         freq_hz=np.fft.rfftfreq(n_fft, d=1.0 / fs_hz),
         amplitude=np.abs(X) * scale,
