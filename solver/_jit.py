@@ -239,6 +239,39 @@ def wait(timeout_s: float | None = None) -> bool:
     return cache_warm()
 
 
+KERNEL_MODULES = ("solver.thrust.reynolds", "solver.thrust.pad",
+                  "solver.forces._similarity_kernel", "solver.forces._interp_kernel")  # fmt: skip
+
+
+def _clear_cache() -> int:
+    """Remove the kernel modules' numba cache files before a warm-up; returns how many.
+
+    numba keys a cached kernel on its own source file only: a kernel of ``pad.py`` that
+    inlines a function of ``reynolds.py`` would load stale (old machine code, old answers)
+    after an edit of ``reynolds.py`` alone. The stamp covers every kernel source, so a
+    warm-up (run only when the stamp does not match) starts from an empty cache."""
+    import importlib
+
+    removed = 0
+    for name in KERNEL_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ImportError:  # a kernel module this installation does not ship
+            continue
+        stem = name.rsplit(".", 1)[1]
+        dirs = {
+            Path(path)
+            for obj in vars(module).values()
+            if (path := getattr(getattr(obj, "_cache", None), "_cache_path", None))
+        }
+        for d in dirs:
+            for f in list(d.glob(f"{stem}.*.nbi")) + list(d.glob(f"{stem}.*.nbc")):
+                with contextlib.suppress(OSError):
+                    f.unlink()
+                    removed += 1
+    return removed
+
+
 def warm() -> dict[str, float]:
     """Compile (or load) every kernel signature the solver uses, in this process, and write
     the stamp. Returns the seconds per step. The work is tiny: the signatures depend on
@@ -246,6 +279,8 @@ def warm() -> dict[str, float]:
     from solver.thrust import pad
 
     key = _key()  # the sources as compiled: one edited meanwhile reads as cold afterwards
+    if not loaded():  # this process compiles or loads them now: from an empty cache
+        _clear_cache()
     prev = _state["mode"]
     _state["mode"] = "compiled"
     _state["ensured"] = True  # this is the compilation the lock protects

@@ -122,8 +122,9 @@ def test_importing_the_package_compiles_and_starts_nothing():
 def test_background_precompile_fills_a_cold_cache_while_numpy_answers(tmp_path):
     """A fresh cache: the hook starts the compile subprocess and returns; evaluations run on
     numpy meanwhile (the kernels are not loaded) and give the forces of the compiled
-    kernels; after the subprocess the cache is warm and the next evaluation runs compiled
-    with the same forces (1e-9). Slow: one full compilation (tens of seconds of CPU)."""
+    kernels; after the subprocess the cache is warm (a stale cache file removed) and the
+    next evaluation runs compiled with the same forces (1e-9). Slow: one full compilation
+    (tens of seconds of CPU)."""
     code = textwrap.dedent("""
         import json, math
         from solver import _jit
@@ -132,12 +133,18 @@ def test_background_precompile_fills_a_cold_cache_while_numpy_answers(tmp_path):
         spec = load_thrust_bearing(default_model_path())
         om = 3600 * 2 * math.pi / 60
         q = [2e-5, -6e-5, 3e-5, -0.05, 0.02, 0.0]
+        # a cache file of an older kernel source (numba would load it after an edit of
+        # an inlined dependency): the warm-up starts from an empty cache
+        stale = _jit.cache_dir() / "pad._newton_kernel-1.py311.nbi"
+        stale.parent.mkdir(parents=True, exist_ok=True)
+        stale.write_bytes(b"stale")
         out = {"started": _jit.warm_in_background(), "mode": _jit.mode()}
         out["numpy_fy"] = evaluate(spec, q, om).fy_n
         out["loaded_during"] = _jit.loaded()
         out["warm"] = _jit.wait(1500)
         out["compiled_fy"] = evaluate(spec, q, om).fy_n
         out["loaded_after"] = _jit.loaded()
+        out["stale_left"] = stale.exists()
         print(json.dumps(out))
     """)
     env = {k: v for k, v in os.environ.items() if k != _jit.ENV}
@@ -146,7 +153,7 @@ def test_background_precompile_fills_a_cold_cache_while_numpy_answers(tmp_path):
                          check=True, cwd=ROOT, env=env, timeout=1800)  # fmt: skip
     r = json.loads(out.stdout)
     assert r["started"] and r["mode"] == "auto" and r["warm"]
-    assert not r["loaded_during"] and r["loaded_after"]
+    assert not r["loaded_during"] and r["loaded_after"] and not r["stale_left"]
     assert r["compiled_fy"] == pytest.approx(r["numpy_fy"], rel=1e-9)
     assert list((tmp_path / "numba").rglob(_jit.STAMP_NAME))
     ref = evaluate(load_thrust_bearing(default_model_path()), [2e-5, -6e-5, 3e-5, -0.05, 0.02,
