@@ -7,7 +7,8 @@ differences), one static equilibrium, the -200..+50 kN curve (26 points with K a
 smooth trajectory evaluated state by state (cold, and warm-started from the previous
 state), and the cold batched throughput (states/s) of random states of the feasible barrel
 on 1 and 2 processes (issue 10 targets: >= 300 states/s on 2 processes, <= 3 ms per warm
-trajectory state). The load average is printed with the figures: the machines are shared,
+trajectory state; the 2-process pool is kept between calls, its first call is shown
+apart). The load average is printed with the figures: the machines are shared,
 so the per-state rows also give CPU time (``time.process_time``), the figure least disturbed
 by other jobs; "2 x 1-core CPU rate" is what 2 dataset workers reach on 2 free cores.
 The numpy path (:mod:`solver._jit`, used while the kernels compile) is timed too.
@@ -188,7 +189,10 @@ def main() -> None:
     _jit.set_mode(None)
     t1 = median_time(lambda: evaluate_many(spec, states, OMEGA), 3, 1)
     c1 = cpu_rate(lambda: evaluate_many(spec, states, OMEGA), n)
-    t2 = median_time(lambda: evaluate_many(spec, states, OMEGA, workers=2), 3, 1)
+    t0 = time.perf_counter()
+    evaluate_many(spec, states, OMEGA, workers=2)  # starts the pool (kept for later calls)
+    t2_first = time.perf_counter() - t0
+    t2 = median_time(lambda: evaluate_many(spec, states, OMEGA, workers=2), 3, 0)
 
     width = max(len(r[0]) for r in rows)
     print(f"thrust-bearing benchmark ({spec.n_pads} pads, grid "
@@ -201,6 +205,7 @@ def main() -> None:
         f"  {'  2 x 1-core CPU rate (2 workers, 2 free cores)':<{width}}  {2 * c1:10.1f} states/s"
     )
     print(f"  {'batched barrel states, 2 processes':<{width}}  {n / t2:10.1f} states/s")
+    print(f"  {'  first call, pool start included':<{width}}  {n / t2_first:10.1f} states/s")
     if "--compile" in sys.argv[1:]:
         cold, cached = compile_times()
         print(f"  {'kernels: compile into a fresh cache, CPU':<{width}}  {cold:10.1f} s")

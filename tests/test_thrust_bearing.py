@@ -10,6 +10,7 @@ import pytest
 
 from solver.paths import default_model_path
 from solver.thrust import (
+    bearing,
     evaluate,
     evaluate_many,
     linearize,
@@ -166,6 +167,10 @@ def test_batched_evaluation_matches_single_states(spec):
         assert np.allclose(batch.forces[k], r.forces, rtol=1e-9, atol=1e-6)
     par = evaluate_many(spec, states[:6], OMEGA, workers=2, chunk=3)
     assert np.allclose(par.forces, batch.forces[:6], rtol=1e-12, atol=1e-9)
+    pool = bearing._POOLS[2]  # kept for the next call, which gives the same answers
+    again = evaluate_many(spec, states[6:], OMEGA, workers=2, chunk=3)
+    assert bearing._POOLS[2] is pool
+    assert np.allclose(again.forces, batch.forces[6:], rtol=1e-12, atol=1e-9, equal_nan=True)
 
 
 def test_pad_dynamics_entry_point(spec):

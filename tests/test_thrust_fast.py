@@ -234,6 +234,37 @@ def test_lane_cholesky_solves_like_lapack_and_refuses_an_indefinite_matrix():
         rey.BandedCholesky(ab)
 
 
+@pytest.mark.parametrize("lanes", [8, rey.TWO_COLUMN_MIN_LANES + 7])
+@pytest.mark.parametrize("n_r, n_t", [(2, 2), (2, 6), (4, 3), (4, 4), (5, 4), (7, 3)])
+def test_lane_cholesky_on_odd_and_even_sizes_with_two_right_hand_sides(n_r, n_t, lanes):
+    """Both lane Cholesky variants (one column per pass; two columns per pass for wide
+    batches, issue 10): odd and even unknown counts, bandwidth 1, the five-point path with
+    stale band entries (a reused work buffer) and two fused right-hand sides, against
+    LAPACK's dpbtrf/dpbtrs per pad."""
+    g = rey.pad_grid(0.14, 0.2, math.radians(29.7), 0.6, n_r, n_t)
+    rng = np.random.default_rng(n_r * 10 + n_t)
+    P, (m, q) = lanes, g.shape
+    h0, g_xi, g_eta = 60e-6 * (1 + rng.random(P)), 1e-4 * rng.random(P), 8e-4 * (1 + rng.random(P))
+    h_rf = rey.plane(h0, g_xi, g_eta, g.xi_rf, g.eta_rf)
+    h_tf = rey.plane(h0, g_xi, g_eta, g.xi_tf, g.eta_tf)
+    a_r, a_t = rey.conductances(g, h_rf, h_tf, 0.017, 0.017)
+    active = rng.random((P, m, q)) < 0.25
+    C = np.full((m * q, q + 1, P), 7.0)  # stale entries: five_point must not read them
+    lanes = [np.ascontiguousarray(np.moveaxis(a, 0, -1)) for a in (a_r, a_t, active)]
+    rey.band_lanes(*lanes, C)
+    b = rng.standard_normal((m * q, 2, P))
+    x = b.copy()
+    assert rey.cholesky_lanes(C, x, True)
+    rey.backward_lanes(C, x)
+    ab = rey.banded_upper(a_r, a_t, active)
+    with single_thread_blas():
+        for k in range(P):
+            c, info = lapack.dpbtrf(ab[k].T, lower=0)
+            assert info == 0
+            ref = lapack.dpbtrs(c, b[:, :, k], lower=0)[0]
+            assert np.allclose(x[:, :, k], ref, rtol=1e-12, atol=1e-13 * np.abs(ref).max())
+
+
 @pytest.fixture(params=["compiled", "numpy"])
 def path(request):
     """Both kernel paths (:mod:`solver._jit`): the numba lane kernels and their numpy twin."""

@@ -28,11 +28,15 @@ it follows (``docs/thrust_bearing.md``).
 
 from __future__ import annotations
 
+import atexit
+import threading
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 import numpy as np
 
+from solver import _jit
 from solver._blas import single_threaded
 from solver.status import Outcome, Status
 from solver.thrust import film, pad, reynolds
@@ -394,8 +398,36 @@ def _batch_chunk(spec, states, omega):
 
 
 def _worker(args):
-    spec, states, omega = args
+    spec, states, omega, mode = args
+    if _jit.mode() != mode:  # the caller's kernel path (a pool outlives a set_mode)
+        _jit.set_mode(mode)
     return _batch_chunk(spec, states, omega)
+
+
+_POOLS: dict[int, ProcessPoolExecutor] = {}  # persistent worker pools of evaluate_many
+_POOLS_LOCK = threading.Lock()
+
+
+def _pool(workers: int, renew: bool = False) -> ProcessPoolExecutor:
+    """The process pool of ``workers`` workers, started at first use and kept for later
+    calls (issue 10: starting one per call cost ~65 ms at load 8, a third of a 200-state
+    batch on 2 cores); ``renew`` replaces a broken one."""
+    with _POOLS_LOCK:
+        ex = _POOLS.get(workers)
+        if renew and ex is not None:
+            ex.shutdown(wait=False, cancel_futures=True)
+            ex = None
+        if ex is None:
+            ex = _POOLS[workers] = ProcessPoolExecutor(max_workers=workers)
+        return ex
+
+
+@atexit.register
+def _shutdown_pools() -> None:
+    with _POOLS_LOCK:
+        for ex in _POOLS.values():
+            ex.shutdown(wait=False, cancel_futures=True)
+        _POOLS.clear()
 
 
 def evaluate_many(
@@ -409,15 +441,19 @@ def evaluate_many(
     """Forces at many states ``(N, 6)`` (omitted trailing rates are zero).
 
     States are assembled ``chunk`` at a time as one vectorized batch per side; with
-    ``workers > 1`` chunks are spread over processes (each single-threaded BLAS)."""
+    ``workers > 1`` chunks are spread over processes (each single-threaded BLAS) of a pool
+    that is started at the first such call and kept for the next ones."""
     q = np.atleast_2d(np.asarray(states, dtype=float))
     if q.shape[1] < 6:
         q = np.hstack([q, np.zeros((q.shape[0], 6 - q.shape[1]))])
     N = q.shape[0]
     pieces = [q[i : i + chunk] for i in range(0, N, chunk)]
     if workers > 1 and len(pieces) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as ex:
-            outs = list(ex.map(_worker, [(spec, s, speed_rad_s) for s in pieces]))
+        args = [(spec, s, speed_rad_s, _jit.mode()) for s in pieces]
+        try:
+            outs = list(_pool(workers).map(_worker, args))
+        except BrokenProcessPool:  # a worker died (killed, out of memory): once more
+            outs = list(_pool(workers, renew=True).map(_worker, args))
     else:
         outs = [_batch_chunk(spec, s, speed_rad_s) for s in pieces]
     tot = np.concatenate([o[0] for o in outs], axis=1) if outs else np.zeros((3, 0))

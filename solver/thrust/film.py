@@ -45,9 +45,22 @@ pad equilibrium is M_piv = 0.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from solver.thrust.spec import PadSet
+
+
+@lru_cache(maxsize=64)
+def _pivot_trig(side: PadSet) -> tuple[np.ndarray, np.ndarray]:
+    """``(cos phi, sin phi)`` of the pivot angles (read-only, cached per pad set: two
+    evaluations per bearing state ask for them)."""
+    phi = side.pivot_angles()
+    c, sn = np.cos(phi), np.sin(phi)
+    c.setflags(write=False)
+    sn.setflags(write=False)
+    return c, sn
 
 
 def pad_planes(side: PadSet, clearance_m: float, state) -> tuple[np.ndarray, ...]:
@@ -66,8 +79,7 @@ def pad_planes(side: PadSet, clearance_m: float, state) -> tuple[np.ndarray, ...
     """
     q = np.asarray(state, dtype=float)
     s = float(side.sign)
-    phi = side.pivot_angles()
-    c, sn = np.cos(phi), np.sin(phi)
+    c, sn = _pivot_trig(side)
     y, th, ps, yd, thd, psd = (q[..., k : k + 1] for k in range(6))
     h0 = 0.5 * clearance_m + s * y + 0.0 * c
     g_xi = s * (ps * c - th * sn)
@@ -85,8 +97,7 @@ def collar_loads(side: PadSet, w: np.ndarray, s_xi: np.ndarray, s_eta: np.ndarra
     pad (N, N m, N m), shape (..., n_pads).
     """
     s = float(side.sign)
-    phi = side.pivot_angles()
-    c, sn = np.cos(phi), np.sin(phi)
+    c, sn = _pivot_trig(side)
     px = s_xi * c - s_eta * sn  # integral p x dA
     pz = s_xi * sn + s_eta * c  # integral p z dA
     fy = s * np.sum(w, axis=-1)

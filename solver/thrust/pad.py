@@ -96,35 +96,41 @@ def _full(grid: rey.PadGrid, a: np.ndarray, fill=0.0) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _arc_nodes(grid: rey.PadGrid) -> tuple[np.ndarray, ...]:
-    """``(xi, eta)`` of the nodes on the inner and outer arcs, (n_t+1, 2) each, and masks
-    of the flattened arc nodes with ``eta < 0``, ``eta > 0`` and on the pivot line.
+def _arc_nodes(grids: tuple[rey.PadGrid, ...]) -> tuple[np.ndarray, ...]:
+    """``(xi, eta)`` of the nodes on the inner and outer arcs of each pad shape, flattened
+    (G, 2 (n_t+1)), the masks of those with ``eta < 0``, ``eta > 0`` and on the pivot line,
+    ``eta`` with 1 where it is 0 (a safe divisor), and the mean radii (G,).
 
     Along a radial grid line the film ``h0 + g_xi xi + g_eta eta`` is linear in r (xi and
     eta are r times functions of the angle), and so is ``h + beta eta``: its extremes over
     the line's nodes, and the tilts that keep them above a floor, are decided at the two
     end nodes. The minimum film and the tilt bounds are therefore exact on these nodes."""
-    xi, eta = grid.xi[:, [0, -1]], grid.eta[:, [0, -1]]
-    e = eta.ravel()
-    on_line = np.abs(e) < 1e-14 * grid.r_outer_m
-    return xi, eta, e < 0, e > 0, on_line
+    xi = np.stack([g.xi[:, [0, -1]].ravel() for g in grids])
+    eta = np.stack([g.eta[:, [0, -1]].ravel() for g in grids])
+    r_out = np.array([g.r_outer_m for g in grids])[:, None]
+    on_line = np.abs(eta) < 1e-14 * r_out
+    r_m = np.array([0.5 * (g.r_inner_m + g.r_outer_m) for g in grids])
+    return xi, eta, eta < 0, eta > 0, on_line, np.where(eta == 0, 1.0, eta), r_m
+
+
+def _tilt_bounds(grids, shape_of, h0, g_xi, g_eta):
+    """:func:`tilt_bounds` of pads of several shapes at once (``shape_of``: (P,) index)."""
+    xi_a, eta_a, neg, pos, on_line, eta_d, r_m = (a[shape_of] for a in _arc_nodes(grids))
+    e = (slice(None), None)
+    hc = h0[e] + g_xi[e] * xi_a + g_eta[e] * eta_a
+    h_piv = h0 + g_xi * r_m
+    room = hc - (H_FLOOR_FRACTION * np.abs(h_piv))[e]
+    hi = np.where(neg, room / -eta_d, np.inf).min(axis=1)
+    lo = np.where(pos, -room / eta_d, -np.inf).max(axis=1)
+    ok = np.where(on_line, room > 0, True).all(axis=1) & (lo < hi)
+    return lo, hi, h_piv, ok
 
 
 def tilt_bounds(grid: rey.PadGrid, h0, g_xi, g_eta):
     """Tilts (beta_lo, beta_hi) keeping every node film above the floor; and the pivot film
     (decided on the arc nodes, :func:`_arc_nodes`)."""
-    xi_a, eta_a, neg, pos, on_line = _arc_nodes(grid)
-    hc = rey.plane(h0, g_xi, g_eta, xi_a, eta_a).reshape(h0.shape[0], -1)
-    eta = eta_a.ravel()
-    r_m = 0.5 * (grid.r_inner_m + grid.r_outer_m)
-    h_piv = h0 + g_xi * r_m
-    floor = H_FLOOR_FRACTION * np.abs(h_piv)[:, None]
-    room = hc - floor
-    P = h0.shape[0]
-    hi = (room[:, neg] / -eta[neg]).min(axis=1) if neg.any() else np.full(P, np.inf)
-    lo = (-room[:, pos] / eta[pos]).max(axis=1) if pos.any() else np.full(P, -np.inf)
-    ok = (room[:, on_line] > 0).all(axis=1) & (lo < hi)
-    return lo, hi, h_piv, ok
+    h0, g_xi, g_eta = (np.asarray(a, float) for a in (h0, g_xi, g_eta))
+    return _tilt_bounds((grid,), np.zeros(h0.shape[0], np.int64), h0, g_xi, g_eta)
 
 
 # ------------------------------------------------------------------------ geometry pack
@@ -601,38 +607,38 @@ def solve_pad_sets(
     actives = [None] * ns if actives is None else list(actives)
     geo = _geometry(grids, mu_of_frac)
     m, q = grids[0].shape
-    cols = {k: [] for k in ("planes", "shape", "bdot", "beta", "lo", "hi", "scale", "ok", "act")}
-    hpivs = []
-    for g, (grid, planes) in enumerate(zip(grids, planes_list, strict=True)):
-        h0, g_xi, g_eta, h0d, g_xid, g_etad = (np.asarray(a, dtype=float) for a in planes)
-        P = h0.shape[0]
-        lo, hi, h_piv, ok = tilt_bounds(grid, h0, g_xi, g_eta)
-        beta = betas[g]
-        if beta is None:
-            beta = _start_tilts(grid, mu_of_frac, h_piv)
-        beta = np.array(beta, dtype=float, copy=True).reshape(P)
-        bdot = np.zeros(P) if betadots[g] is None else np.asarray(betadots[g], float).reshape(P)
-        scale = np.abs(h_piv) / (0.5 * (grid.r_inner_m + grid.r_outer_m) * grid.arc_rad)
-        if equilibrate:
-            beta = np.clip(beta, np.where(ok, lo, beta), np.where(ok, hi, beta))
-            inside = ok & (beta > lo) & (beta < hi)
-            beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
-        else:
-            ok = ok & (beta > lo) & (beta < hi)
-        act = np.zeros((P, m, q), bool) if actives[g] is None else actives[g]
-        act = np.asarray(act, bool)
-        if act.shape != (P, m, q):
-            raise ValueError(f"start cavitated sets must have shape {(P, m, q)}, got {act.shape}")
-        cols["planes"].append(np.stack([h0, g_xi, g_eta, h0d, g_xid, g_etad], axis=1))
-        cols["shape"].append(np.full(P, g, np.int64))
-        for key, val in (("bdot", bdot), ("beta", beta), ("lo", lo), ("hi", hi),
-                         ("scale", scale), ("ok", ok), ("act", act)):  # fmt: skip
-            cols[key].append(val)
-        hpivs.append(h_piv)
-    cat = {k: np.ascontiguousarray(np.concatenate(v)) for k, v in cols.items()}
-    Pt = cat["beta"].size
-    beta = cat["beta"]
-    act = cat["act"].copy()
+    # the pads of all shapes in one set of arrays (P,): per-pad work is vectorized across
+    # the shapes (issue 10: the Python around the kernel was ~1/4 of a warm evaluation)
+    planes = np.concatenate([np.stack([np.asarray(a, dtype=float) for a in pl], axis=1)
+                             for pl in planes_list])  # fmt: skip
+    counts = [len(pl[0]) for pl in planes_list]
+    if len(counts) != ns:
+        raise ValueError(f"{ns} pad shapes but {len(counts)} sets of film planes")
+    ends = np.cumsum(counts)
+    sides = [slice(e - c, e) for c, e in zip(counts, ends, strict=True)]
+    shape_of = np.repeat(np.arange(ns, dtype=np.int64), counts)
+    lo, hi, h_piv, ok = _tilt_bounds(grids, shape_of, planes[:, 0], planes[:, 1], planes[:, 2])
+    beta, bdot, act = [], [], []
+    for g, (grid, P, sl) in enumerate(zip(grids, counts, sides, strict=True)):
+        b = _start_tilts(grid, mu_of_frac, h_piv[sl]) if betas[g] is None else betas[g]
+        beta.append(np.asarray(b, dtype=float).reshape(P))
+        bdot.append(
+            np.zeros(P) if betadots[g] is None else np.asarray(betadots[g], float).reshape(P)
+        )
+        a = np.zeros((P, m, q), bool) if actives[g] is None else np.asarray(actives[g], bool)
+        if a.shape != (P, m, q):
+            raise ValueError(f"start cavitated sets must have shape {(P, m, q)}, got {a.shape}")
+        act.append(a)
+    beta, bdot, act = np.concatenate(beta), np.concatenate(bdot), np.concatenate(act)
+    r_arc = np.array([0.5 * (g.r_inner_m + g.r_outer_m) * g.arc_rad for g in grids])
+    scale = np.abs(h_piv) / r_arc[shape_of]
+    if equilibrate:
+        beta = np.clip(beta, np.where(ok, lo, beta), np.where(ok, hi, beta))
+        inside = ok & (beta > lo) & (beta < hi)
+        beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
+    else:
+        ok = ok & (beta > lo) & (beta < hi)
+    Pt = beta.size
     p_out = np.zeros((Pt, m, q))
     load, s_xi, s_eta, dmdb = (np.zeros(Pt) for _ in range(4))
     conv = np.zeros(Pt, bool)
@@ -640,43 +646,45 @@ def solve_pad_sets(
     gradient = np.zeros((Pt, 6))
     kernel = _newton_kernel if _jit.use_compiled(Pt) else _pad_numpy.newton
     solves, spd = kernel(
-        geo, cat["shape"], cat["planes"], cat["bdot"], float(omega), bool(equilibrate), beta,
-        cat["lo"].copy(), cat["hi"].copy(), cat["scale"], cat["ok"], act, p_out, load, s_xi,
-        s_eta, dmdb, conv, iters, gradient, bool(tilt_gradient and equilibrate),
-        NEWTON_MAX_ITER, BETA_TOL, FREEZE_TOL, UNLOADED_LOAD, rey.LCP_TOL, _workspace(m, q),
+        geo, shape_of, planes, bdot, float(omega), bool(equilibrate), beta, lo, hi, scale, ok,
+        act, p_out, load, s_xi, s_eta, dmdb, conv, iters, gradient,
+        bool(tilt_gradient and equilibrate), NEWTON_MAX_ITER, BETA_TOL, FREEZE_TOL,
+        UNLOADED_LOAD, rey.LCP_TOL, _workspace(m, q),
     )  # fmt: skip
     if not spd:
         raise np.linalg.LinAlgError("pad matrix not positive definite")
     assert solves == iters.sum()
+    tilted = planes[:, 2] + beta
+    if not fields:  # minimum film on the arc nodes, all shapes at once
+        xi_a, eta_a = (a[shape_of] for a in _arc_nodes(grids)[:2])
+        e = (slice(None), None)
+        h_min = (planes[:, 0][e] + planes[:, 1][e] * xi_a + tilted[e] * eta_a).min(axis=1)
     out = []
-    start = 0
-    for g, grid in enumerate(grids):
-        P = hpivs[g].size
-        sl = slice(start, start + P)
-        start += P
-        pl = cat["planes"][sl]
-        xi_a, eta_a = (grid.xi, grid.eta) if fields else _arc_nodes(grid)[:2]
-        film_nodes = rey.plane(pl[:, 0], pl[:, 1], pl[:, 2] + beta[sl], xi_a, eta_a)
+    for grid, P, sl in zip(grids, counts, sides, strict=True):
         sol = dict(
             beta=beta[sl],
             load_n=load[sl],
             s_xi=s_xi[sl],
             s_eta=s_eta[sl],
             dm_dbeta=dmdb[sl],
-            min_film_m=film_nodes.reshape(P, -1).min(axis=1),
-            pivot_film_m=hpivs[g],
-            converged=conv[sl] & cat["ok"][sl],
+            pivot_film_m=h_piv[sl],
+            converged=conv[sl] & ok[sl],
             iterations=iters[sl],
             solves=int(iters[sl].sum()),  # one factorization per pad and sweep
             active=act[sl],
             tilt_gradient=gradient[sl] if tilt_gradient else None,
         )
         if fields:
+            pl = planes[sl]
+            film_nodes = rey.plane(pl[:, 0], pl[:, 1], tilted[sl], grid.xi, grid.eta)
             sol.update(
+                min_film_m=film_nodes.reshape(P, -1).min(axis=1),
                 pressure=_full(grid, np.maximum(p_out[sl], 0.0)),
                 film=film_nodes,
                 cavitated=_full(grid, act[sl], False),
             )
+        else:
+            sol.update(min_film_m=h_min[sl])
         out.append(PadSolution(**sol))
     return out
 

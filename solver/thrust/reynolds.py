@@ -186,13 +186,17 @@ def banded_upper(a_r, a_t, active=None) -> np.ndarray:
     return ab.reshape(P, m * q, kd + 1)
 
 
-def jit(fn):
+def jit(fn=None, *, inline: bool = False):
     """``numba.njit`` for the kernels, cached on disk (``__pycache__`` or ``NUMBA_CACHE_DIR``).
 
     Float division follows numpy (inf/nan, no exception: the Newton safeguards test for it).
     Where no cache location is writable (a read-only install) the kernels are compiled in
-    each process instead (seconds at first use), never an error."""
-    opts = {"error_model": "numpy", "nogil": True}
+    each process instead (seconds at first use), never an error. ``@jit(inline=True)``: a
+    small helper inlined into its callers by numba itself (``inline="always"``); called as
+    a separate function its short lane loops measured 1.5-2x slower."""
+    if fn is None:
+        return lambda f: jit(f, inline=inline)
+    opts = {"error_model": "numpy", "nogil": True, "inline": "always" if inline else "never"}
     try:
         return numba.njit(cache=True, **opts)(fn)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
@@ -200,6 +204,50 @@ def jit(fn):
 
 
 _U = np.uint64  # unsigned lane indices (see the module docstring)
+
+
+@jit(inline=True)
+def _scale_rows(xf, xo, cf, co, nr, lanes) -> None:
+    """``x[xo + r L + p] *= c[co + p]`` for the ``nr`` right-hand sides of one unknown."""
+    for r in range(nr):
+        o = xo + r * lanes
+        for p in range(lanes):
+            xf[o + p] *= cf[co + p]
+
+
+@jit(inline=True)
+def _axpy_rows(xf, dst, src, cf, co, nr, lanes) -> None:
+    """``x[dst + r L + p] -= c[co + p] * x[src + r L + p]``: one factor entry applied to the
+    ``nr`` right-hand sides (the step of both triangular substitutions)."""
+    for r in range(nr):
+        o, s = dst + r * lanes, src + r * lanes
+        for p in range(lanes):
+            xf[o + p] -= cf[co + p] * xf[s + p]
+
+
+@jit(inline=True)
+def _pivot_column(Cf, base, ck, m, lanes) -> bool:
+    """Finish factor column ``k`` (at ``base``; ``m`` entries below the diagonal): store
+    ``1 / L[k, k]`` and ``L[k + t, k]`` into ``ck`` and back into the band; zero ``ck``
+    past ``m``. False when the pivot is not positive."""
+    ok = True
+    for p in range(lanes):
+        d = Cf[base + p]
+        if not d > 0.0:
+            ok = False
+        ck[p] = 1.0 / math.sqrt(d)
+    for t in range(_U(1), _U(m + 1)):
+        o = t * lanes
+        for p in range(lanes):
+            ck[o + p] = Cf[base + o + p] * ck[p]
+    for t in range(_U(m + 1) * lanes, _U(ck.size)):
+        ck[t] = 0.0
+    for t in range(_U(m + 1) * lanes):
+        Cf[base + t] = ck[t]
+    return ok
+
+
+TWO_COLUMN_MIN_LANES = 17  # narrower batches: one column at a time (see cholesky_lanes)
 
 
 @jit
@@ -211,14 +259,27 @@ def cholesky_lanes(C, x, five_point: bool) -> bool:
     On return ``C[k, 0] = 1 / L[k, k]`` and ``C[k, t] = L[k + t, k]``, ``x = y``. With
     ``five_point`` only the entries ``t = 0, 1, kd`` of A are read (a 5-point operator has
     no others): the rest of the band is cleared as the factorization reaches it, which saves
-    a pass over memory. Returns False when a pivot is not positive (not positive definite)."""
+    a pass over memory. Returns False when a pivot is not positive (not positive definite).
+
+    Batches of more than 16 lanes are factored two columns at a time
+    (:func:`_cholesky_two`, ~15 % less time at 24-32 lanes); narrower ones one column at a
+    time (:func:`_cholesky_one`: there the two-column update loop is too short for the
+    compiler's vector loop and ran 2x slower at 8 lanes)."""
+    if C.shape[2] >= TWO_COLUMN_MIN_LANES:
+        return _cholesky_two(C, x, five_point)
+    return _cholesky_one(C, x, five_point)
+
+
+@jit
+def _cholesky_one(C, x, five_point: bool) -> bool:
+    """:func:`cholesky_lanes` one column at a time (right-looking, rank-1 updates)."""
     n, kd1, nl = C.shape
     kd = kd1 - 1
-    nr = x.shape[1]
+    nr = _U(x.shape[1])
     Cf = C.reshape(-1)
     xf = x.reshape(-1)
     lanes = _U(nl)
-    xrow = _U(nr * nl)
+    xrow = nr * lanes
     ok = True
     if five_point:
         for r in range(min(kd, n)):
@@ -240,10 +301,7 @@ def cholesky_lanes(C, x, five_point: bool) -> bool:
             for p in range(lanes):
                 Cf[o + p] *= Cf[base + p]
         xb = _U(k) * xrow
-        for r in range(_U(nr)):
-            o = xb + r * lanes
-            for p in range(lanes):
-                xf[o + p] *= Cf[base + p]
+        _scale_rows(xf, xb, Cf, base, nr, lanes)
         for t1 in range(1, m + 1):
             row = _U((k + t1) * kd1 * nl)
             l1 = base + _U(t1) * lanes
@@ -252,11 +310,63 @@ def cholesky_lanes(C, x, five_point: bool) -> bool:
                 c2 = base + _U(t2) * lanes
                 for p in range(lanes):
                     Cf[r_ + p] -= Cf[c2 + p] * Cf[l1 + p]
-            xt = _U(k + t1) * xrow
-            for r in range(_U(nr)):
-                o, ot = xb + r * lanes, xt + r * lanes
+            _axpy_rows(xf, _U(k + t1) * xrow, xb, Cf, l1, nr, lanes)
+    return ok
+
+
+@jit
+def _cholesky_two(C, x, five_point: bool) -> bool:
+    """:func:`cholesky_lanes` two columns at a time (issue 10, third pass): columns ``k``
+    and ``k+1`` are finished into small separate arrays, then the trailing band gets both
+    rank-1 updates in one pass (each trailing entry is loaded and stored once per two
+    columns, and the multipliers come from arrays the compiler knows apart from the band)."""
+    n, kd1, nl = C.shape
+    kd = kd1 - 1
+    nr = _U(x.shape[1])
+    Cf = C.reshape(-1)
+    xf = x.reshape(-1)
+    lanes = _U(nl)
+    xrow = nr * lanes
+    col = _U(kd1) * lanes
+    ck0 = np.zeros((kd1 + 1) * nl)  # column k, relative rows t = 0 .. kd (zero past its end)
+    ck1 = np.zeros(kd1 * nl)  # column k + 1
+    ok = True
+    if five_point:
+        for r in range(min(kd, n)):
+            for t in range(2, kd):
+                C[r, t, :] = 0.0
+    for k in range(0, n, 2):
+        if five_point:  # columns first reached now: clear their unused band entries
+            for c in range(k + kd, min(k + kd + 2, n)):
+                rb = _U(c) * col
+                for t in range(_U(2) * lanes, _U(kd) * lanes):
+                    Cf[rb + t] = 0.0
+        m0 = min(kd, n - 1 - k)
+        ok &= _pivot_column(Cf, _U(k) * col, ck0, m0, lanes)
+        x0 = _U(k) * xrow
+        _scale_rows(xf, x0, ck0, _U(0), nr, lanes)
+        if k + 1 == n:
+            break
+        b1 = _U(k + 1) * col  # column k + 1: update by column k, then finish it
+        for u in range(_U(m0)):
+            o, c2 = b1 + u * lanes, (u + _U(1)) * lanes
+            for p in range(lanes):
+                Cf[o + p] -= ck0[c2 + p] * ck0[lanes + p]
+        m1 = min(kd, n - 2 - k)
+        ok &= _pivot_column(Cf, b1, ck1, m1, lanes)
+        x1 = _U(k + 1) * xrow
+        _axpy_rows(xf, x1, x0, ck0, lanes, nr, lanes)
+        _scale_rows(xf, x1, ck1, _U(0), nr, lanes)
+        for s in range(_U(1), _U(m1 + 1)):  # trailing columns k + 1 + s: both updates
+            row = (_U(k + 1) + s) * col
+            a0, a1 = (s + _U(1)) * lanes, s * lanes
+            for u in range(_U(m1 + 1) - s):
+                r_, uu = row + u * lanes, u * lanes
                 for p in range(lanes):
-                    xf[ot + p] -= Cf[l1 + p] * xf[o + p]
+                    Cf[r_ + p] -= ck0[a0 + uu + p] * ck0[a0 + p] + ck1[a1 + uu + p] * ck1[a1 + p]
+            xt = (_U(k + 1) + s) * xrow
+            _axpy_rows(xf, xt, x0, ck0, a0, nr, lanes)
+            _axpy_rows(xf, xt, x1, ck1, a1, nr, lanes)
     return ok
 
 
@@ -265,25 +375,16 @@ def forward_lanes(C, x) -> None:
     """``L y = b`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
     n, kd1, nl = C.shape
     kd = kd1 - 1
-    nr = x.shape[1]
+    nr = _U(x.shape[1])
     Cf = C.reshape(-1)
     xf = x.reshape(-1)
     lanes = _U(nl)
-    row = _U(nr * nl)
+    row = nr * lanes
     for k in range(n):
         cb = _U(k * kd1 * nl)
-        xb = _U(k) * row
-        for r in range(_U(nr)):
-            o = xb + r * lanes
-            for p in range(lanes):
-                xf[o + p] *= Cf[cb + p]
-        for t in range(1, min(kd, n - 1 - k) + 1):
-            ct = cb + _U(t) * lanes
-            xt = _U(k + t) * row
-            for r in range(_U(nr)):
-                o, ot = xb + r * lanes, xt + r * lanes
-                for p in range(lanes):
-                    xf[ot + p] -= Cf[ct + p] * xf[o + p]
+        _scale_rows(xf, _U(k) * row, Cf, cb, nr, lanes)
+        for t in range(_U(1), _U(min(kd, n - 1 - k) + 1)):
+            _axpy_rows(xf, (_U(k) + t) * row, _U(k) * row, Cf, cb + t * lanes, nr, lanes)
 
 
 @jit
@@ -291,25 +392,16 @@ def backward_lanes(C, x) -> None:
     """``L^T x = y`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
     n, kd1, nl = C.shape
     kd = kd1 - 1
-    nr = x.shape[1]
+    nr = _U(x.shape[1])
     Cf = C.reshape(-1)
     xf = x.reshape(-1)
     lanes = _U(nl)
-    row = _U(nr * nl)
+    row = nr * lanes
     for k in range(n - 1, -1, -1):
         cb = _U(k * kd1 * nl)
-        xb = _U(k) * row
-        for t in range(1, min(kd, n - 1 - k) + 1):
-            ct = cb + _U(t) * lanes
-            xt = _U(k + t) * row
-            for r in range(_U(nr)):
-                o, ot = xb + r * lanes, xt + r * lanes
-                for p in range(lanes):
-                    xf[o + p] -= Cf[ct + p] * xf[ot + p]
-        for r in range(_U(nr)):
-            o = xb + r * lanes
-            for p in range(lanes):
-                xf[o + p] *= Cf[cb + p]
+        for t in range(_U(1), _U(min(kd, n - 1 - k) + 1)):
+            _axpy_rows(xf, _U(k) * row, (_U(k) + t) * row, Cf, cb + t * lanes, nr, lanes)
+        _scale_rows(xf, _U(k) * row, Cf, cb, nr, lanes)
 
 
 @jit
