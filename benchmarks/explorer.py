@@ -15,7 +15,9 @@ Prints a table of medians over ``--repeats`` measurements:
   queue, the animation frames *received* by the browser per second (bone-pose messages per
   bone, counted in the page as the websocket worker hands them over), the frames *drawn*
   (browser render frames at which the applied shaft pose changed) and the browser's own
-  render rate (software WebGL here: the client, not the server, limits what is seen);
+  render rate (software WebGL here: the client, not the server, limits what is seen), and
+  the CPU time of the Chromium processes per drawn frame (the cost of the page's scene,
+  nearly independent of what else loads the machine);
 - load slider: from a key press in the browser to the server holding the value, to the
   page showing the busy state ("computing …"), to the server having applied the surrogate's
   preview of the new coupled point (``explorer.compute.fast_force_model``: debounce +
@@ -166,14 +168,31 @@ def _cpu_seconds(seconds: float) -> float:
     return (time.process_time() - c0) / (time.perf_counter() - t0)
 
 
+def _browser_cpu_s() -> float:
+    """CPU seconds so far of this process's Chromium descendants (browser, renderer and the
+    software-GL GPU process): what a drawn frame costs, whatever else loads the machine."""
+    import psutil
+
+    total = 0.0
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if "chrom" in p.name():
+                t = p.cpu_times()
+                total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
 def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[list[str]]:
     server_fps, push_ms, received_fps, drawn_fps, render_fps = [], [], [], [], []
-    loads = []
+    loads, cpu_per_frame = [], []
     for _ in range(repeats):
         rx0 = page.evaluate(JS_RECEIVED)
-        f0, t0 = s.frames, time.perf_counter()
+        f0, t0, b0 = s.frames, time.perf_counter(), _browser_cpu_s()
         n_raf, n_changed = page.evaluate(JS_RENDER_WINDOW, int(seconds * 1000))
         dt = time.perf_counter() - t0
+        cpu_per_frame.append((_browser_cpu_s() - b0) / max(n_changed, 1))
         rx1 = page.evaluate(JS_RECEIVED)
         server_fps.append((s.frames - f0) / dt)
         push_ms.append(1e3 * statistics.median(s.frame_push_s))
@@ -201,6 +220,12 @@ def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[
             f"{_median(drawn_fps):.1f}",
             "frames/s",
             "render frames with a new pose",
+        ],
+        [
+            "browser CPU per drawn frame",
+            f"{1e3 * _median(cpu_per_frame):.0f}",
+            "ms",
+            "Chromium processes (software GL), all threads; little changed by the load",
         ],
         [
             "browser render frames",

@@ -242,6 +242,21 @@ class LatestQueue:
         self._thread.join(max(timeout_s, 0.0))
 
 
+def guarded(fn: Callable[[], object], fail: Callable[[str], None]):
+    """``fn()`` of a background job, its failure said rather than raised: an exception
+    calls ``fail("Type: message")`` (shown in the page instead of a plot) and gives None; a
+    cancel calls ``fail("cancelled")`` and goes on up (the job ends)."""
+    try:
+        return fn()
+    except Cancelled:
+        fail("cancelled")
+        raise
+    except Exception as exc:  # noqa: BLE001 - shown in the page instead of a plot
+        traceback.print_exc()
+        fail(f"{type(exc).__name__}: {exc}")
+        return None
+
+
 @dataclass
 class BackgroundJob:
     """A long job for :class:`Background`: ``run(checkpoint)`` calls ``checkpoint()``
@@ -432,15 +447,14 @@ class Sweeps:
             self._notify(st)
             checkpoint()
 
+        def fail(msg: str) -> None:
+            st.error = msg
+
         try:
             checkpoint()
-            st.result = compute.compute_campbell(self.am, st.n_speeds, progress)
-        except Cancelled:
-            st.error = "cancelled"
-            raise
-        except Exception as exc:  # noqa: BLE001 - shown in the page instead of a plot
-            traceback.print_exc()
-            st.error = f"{type(exc).__name__}: {exc}"
+            st.result = guarded(
+                lambda: compute.compute_campbell(self.am, st.n_speeds, progress), fail
+            )
         finally:
             st.finished = True
             self._notify(st)

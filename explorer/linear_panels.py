@@ -28,7 +28,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 
 from explorer import compute, export, figures, plots, upload
-from explorer.jobs import BackgroundJob, Cancelled
+from explorer.jobs import BackgroundJob, guarded
 
 PLOT_ASPECT = 1.25  # width / height of a plot in the control panel
 LARGE_SIZE = (960, 640)  # floating large view, CSS px
@@ -68,15 +68,14 @@ class LinearResponses:
                 self._listeners.remove(fn)
 
     def _run_unbalance(self, checkpoint: Callable[[], None]) -> None:
+        def fail(msg: str) -> None:
+            self.unbalance_error = msg
+
         try:
             checkpoint()
-            self.unbalance = compute.compute_unbalance(self.am, progress=lambda i, n: checkpoint())
-        except Cancelled:
-            self.unbalance_error = "cancelled"
-            raise
-        except Exception as exc:  # noqa: BLE001 - shown in the page instead of a plot
-            traceback.print_exc()
-            self.unbalance_error = f"{type(exc).__name__}: {exc}"
+            self.unbalance = guarded(
+                lambda: compute.compute_unbalance(self.am, progress=lambda i, n: checkpoint()), fail
+            )
         finally:
             self.unbalance_done = True
             with self._lock:

@@ -276,6 +276,16 @@ def _user(fn: Callable) -> Callable:
     return cb
 
 
+def _slider(gui, label: str, rng: tuple[float, float, float], initial: float,
+            handler: Callable[[float], None], hint: str | None = None):  # fmt: skip
+    """A slider over ``rng`` (min, max, step) that forwards what the user sets to
+    ``handler``."""
+    lo, hi, step = rng
+    h = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=initial, hint=hint)
+    h.on_update(_user(handler))
+    return h
+
+
 class Panel:
     """The GUI of one tab; handles are attributes (``load``, ``speed``, ``status``, …)."""
 
@@ -318,27 +328,21 @@ class Panel:
             )
             self.play = gui.add_checkbox("Play", True)
             self.play.on_update(_user(on.set_play))
-            a_lo, a_hi, a_st = AMPLITUDE_RANGE_UM
-            self.amplitude = gui.add_slider(
-                "Amplitude at collar (µm)" if spec.coupled else "Amplitude, peak (µm)",
-                min=a_lo, max=a_hi, step=a_st, initial_value=DEFAULT_AMPLITUDE_UM,
+            self.amplitude = _slider(
+                gui, "Amplitude at collar (µm)" if spec.coupled else "Amplitude, peak (µm)",
+                AMPLITUDE_RANGE_UM, DEFAULT_AMPLITUDE_UM, on.set_amplitude_um,
                 hint="physical peak displacement of the mode at the collar (limited so that "
                 "the collar stays inside its film)",
             )  # fmt: skip
-            self.amplitude.on_update(_user(on.set_amplitude_um))
-            m_lo, m_hi, m_st = MAGNIFICATION_RANGE
-            self.magnification = gui.add_slider(
-                "Magnification ×", min=m_lo, max=m_hi, step=m_st,
-                initial_value=DEFAULT_MAGNIFICATION,
+            self.magnification = _slider(
+                gui, "Magnification ×", MAGNIFICATION_RANGE, DEFAULT_MAGNIFICATION,
+                on.set_magnification,
                 hint="drawn displacements (and thrust films) = physical × this",
             )  # fmt: skip
-            self.magnification.on_update(_user(on.set_magnification))
-            h_lo, h_hi, h_st = ANIMATION_RANGE_HZ
-            self.animation = gui.add_slider(
-                "Animation (cycles/s)", min=h_lo, max=h_hi, step=h_st,
-                initial_value=DEFAULT_ANIMATION_HZ,
+            self.animation = _slider(
+                gui, "Animation (cycles/s)", ANIMATION_RANGE_HZ, DEFAULT_ANIMATION_HZ,
+                on.set_animation_hz,
             )  # fmt: skip
-            self.animation.on_update(_user(on.set_animation_hz))
             self.mode_md = gui.add_markdown("")
         with gui.add_folder("View"):
             self.frame_machine = gui.add_button("Machine view")
@@ -353,12 +357,10 @@ class Panel:
                     "working faces and their pressure fields in view",
                 )  # fmt: skip
                 self.explode.on_update(_user(on.set_exploded))
-                t_lo, t_hi, t_st = TILT_RANGE
-                self.tilt = gui.add_slider(
-                    "Pad tilt ×", min=t_lo, max=t_hi, step=t_st,
-                    initial_value=DEFAULT_PAD_TILT_EXAGGERATION,
+                self.tilt = _slider(
+                    gui, "Pad tilt ×", TILT_RANGE, DEFAULT_PAD_TILT_EXAGGERATION,
+                    on.set_tilt_exaggeration,
                 )  # fmt: skip
-                self.tilt.on_update(_user(on.set_tilt_exaggeration))
                 self.colourbar = gui.add_image(colourbar(PRESSURE_SCALE_MIN_PA), format="png")
                 self.colourbar_scale_pa = PRESSURE_SCALE_MIN_PA
                 self.pad_md = gui.add_markdown("Click a pad for its tilt, load, film, pressure.")

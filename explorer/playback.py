@@ -29,11 +29,17 @@ What a frame at time t shows, all read from the run (:class:`solver.transient.Si
   Whatever force model ran, the pads are the Reynolds solution at the run's collar state.
 - **Orbit trails** at BRG1–BRG4 (recorded u, w) and the collar (u, w of the shaft
   above: expanded, or condensed without coordinates): the last :data:`TRAIL_REVOLUTIONS`
-  revolutions as line segments above each station at one orbit scale for the run (the
-  largest orbit :data:`ORBIT_DRAWN_M` in radius), each with a cross at its static centre.
-  An orbit lies in the (u, w) plane, seen edge-on from the machine view's camera; each
-  trail is therefore drawn turned into the picture plane (u to the right, along +y; w up),
-  like an orbit plot placed at its station.
+  revolutions as line segments, each with a cross at its static centre. An orbit lies in
+  the (u, w) plane, seen edge-on from the machine view's camera; each trail is therefore
+  drawn turned into the picture plane (u to the right, along +y; w up), like an orbit plot:
+  a square box of half-width :attr:`PlaybackData.orbit_radius_m` with a grid of
+  :data:`ORBIT_DIVS` divisions from its centre to each edge, one division a round physical
+  length per orbit (1, 2 or 5 × 10ᵏ m, the smallest that keeps the orbit's peak inside the
+  box; the label says it: "BRG3 orbit, 1 div = 10 µm"). The boxes stand in one row above
+  the machine, each over its station when the neighbours leave room, else pushed apart
+  along the axis (:func:`spread_1d`; BRG2 and the collar are 0.26 m apart on the
+  compressor train) with a leader line down to the station; :meth:`PlaybackData.orbit_camera`
+  looks at the row square-on (the playback's first view).
 
 :class:`PlaybackData` is numpy only (tests read frames without a browser);
 :class:`PlaybackScene` adds the trail and label nodes to a ``client.scene`` and pushes a
@@ -55,9 +61,14 @@ from explorer.geometry import HOUSING_OUTER_FACTOR, MachineGeometry, bone_poses
 
 TRAIL_REVOLUTIONS = 3.0  # an orbit trail shows this many revolutions up to the frame
 TRAIL_SEGMENTS = 120  # fixed segment count of a trail (fewer samples: zero-length ones)
-ORBIT_DRAWN_M = 0.45  # the largest orbit of a run is drawn with this radius
-ORBIT_LIFT_M = 0.08  # trail centre this far above the housing (or collar) top
+ORBIT_MAX_DRAWN_M = 1.2  # half-width of an orbit's box at most (the row fits the machine)
+ORBIT_GAP = 0.25  # free space between neighbouring boxes, share of a box's width
+ORBIT_DIVS = 2  # grid divisions from an orbit's centre to its box's edge
+ORBIT_LIFT_M = 0.15  # the row of boxes this far above the machine's largest radius
 TRAIL_THICKNESS_M = 0.03  # line width of a trail (viser: world units)
+GRID_THICKNESS_M = 0.008
+GRID_COLOUR = (150, 150, 150)
+LEADER_COLOUR = (120, 120, 120)
 PAD_CACHE = 4096  # Reynolds pad states kept per run
 PAD_WARM_SAMPLES = 40  # a pad solve warm-starts from a cached sample this near
 TRAIL_COLOURS = ((230, 90, 40), (40, 140, 220), (60, 170, 80), (170, 80, 200), (220, 40, 40))
@@ -185,6 +196,42 @@ class Frame:
     trails: dict[str, np.ndarray]
 
 
+def nice_division(peak_m: float, divs: int = ORBIT_DIVS) -> float:
+    """The smallest 1, 2 or 5 × 10ᵏ m with ``divs`` of it at least ``peak_m`` (an orbit's
+    grid division; 1 µm for an orbit of zero size)."""
+    if not peak_m > 0.0 or not math.isfinite(peak_m):
+        return 1e-6
+    x = peak_m / divs
+    e = 10.0 ** math.floor(math.log10(x))
+    return next(k * e for k in (1.0, 2.0, 5.0, 10.0) if k * e >= x * (1 - 1e-12))
+
+
+def spread_1d(x: np.ndarray, pitch: float, lo: float = -math.inf, hi: float = math.inf):
+    """Positions nearest to ``x`` (least squares) at least ``pitch`` apart, in ``x``'s order
+    kept, inside ``[lo, hi]`` when they fit: neighbours closer than ``pitch`` form a group
+    centred on their mean, groups that then overlap merge, until none do."""
+    x = np.asarray(x, float)
+    order = np.argsort(x, kind="stable")
+    groups = [[float(v)] for v in x[order]]  # desired positions of each group's members
+
+    def start(g):
+        c = float(np.mean(g)) - 0.5 * (len(g) - 1) * pitch
+        return float(np.clip(c, lo, max(lo, hi - (len(g) - 1) * pitch)))
+
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(groups) - 1):
+            if start(groups[i + 1]) < start(groups[i]) + len(groups[i]) * pitch - 1e-12:
+                groups[i : i + 2] = [groups[i] + groups[i + 1]]
+                merged = True
+                break
+    out = np.empty(len(x))
+    pos = [start(g) + j * pitch for g in groups for j in range(len(g))]
+    out[order] = pos
+    return out
+
+
 def _radius_at(rotor, node: int) -> float:
     ods = [e.od_m for e in rotor.elements[max(node - 1, 0) : node + 1]]
     return 0.5 * max(ods)
@@ -241,18 +288,28 @@ class PlaybackData:
             uw.append(self.shape @ M)
         uw = np.stack(uw, 0) if uw else np.zeros((0, self.t.size, 2))  # (n_orb, N, 2)
         self.orbit_uw = uw
-        peak = float(np.sqrt((uw**2).sum(-1)).max()) if uw.size else 0.0
-        self.orbit_peak_m = peak
-        self.orbit_scale = ORBIT_DRAWN_M / peak if peak > 0 else 1.0
-        centres = []
+        peaks = np.sqrt((uw**2).sum(-1)).max(1) if uw.size else np.zeros(len(self.orbits))
+        self.orbit_peaks_m = peaks  # per orbit, its largest distance from the static centre
+        self.orbit_peak_m = float(peaks.max()) if peaks.size else 0.0
+        # the row of boxes (module docstring): one size, pushed apart where stations crowd
+        n = max(len(self.orbits), 1)
+        L = geom.length_m
+        half = min(ORBIT_MAX_DRAWN_M, L / (2.0 * n * (1.0 + ORBIT_GAP)))
+        self.orbit_radius_m = half
+        self.orbit_divs_m = np.array([nice_division(p) for p in peaks])
+        self.orbit_scales = (half / ORBIT_DIVS) / self.orbit_divs_m  # drawn m per physical m
+        ys, tops = [], []
         for name, node, _ in self.orbits:
-            y = float(geom.stations.y_m[geom.stations.node_bone[node]])
+            ys.append(float(geom.stations.y_m[geom.stations.node_bone[node]]))
             if name == "collar" and geom.collar is not None:
-                top = geom.collar.radius_m
+                tops.append(geom.collar.radius_m)
             else:
-                top = HOUSING_OUTER_FACTOR * _radius_at(rotor, node)
-            centres.append([0.0, y, top + ORBIT_LIFT_M + ORBIT_DRAWN_M])
-        self.orbit_centres = np.array(centres)
+                tops.append(HOUSING_OUTER_FACTOR * _radius_at(rotor, node))
+        self.orbit_stations = np.array([[0.0, y, t] for y, t in zip(ys, tops, strict=True)])
+        y0 = float(geom.stations.y_m[0])
+        yc = spread_1d(np.array(ys), 2.0 * half * (1.0 + ORBIT_GAP), y0 + half, y0 + L - half)
+        zc = geom.max_radius_m + ORBIT_LIFT_M + half
+        self.orbit_centres = np.array([[0.0, y, zc] for y in yc]).reshape(-1, 3)
         speed = float(result.problem.speed_rad_s)
         self.speed_rad_s = speed
         rev = 2 * math.pi / speed if speed > 0 else 0.05
@@ -300,9 +357,9 @@ class PlaybackData:
         ts = np.linspace(t - self.trail_s, t, TRAIL_SEGMENTS + 1)
         ts = np.maximum(ts, self.t[0])
         out = {}
-        s = self.orbit_scale
-        arm = 0.12 * ORBIT_DRAWN_M
+        arm = 0.12 * self.orbit_radius_m
         for k, (name, _, _) in enumerate(self.orbits):
+            s = self.orbit_scales[k]
             u = np.interp(ts, self.t, self.orbit_uw[k, :, 0])
             w = np.interp(ts, self.t, self.orbit_uw[k, :, 1])
             c = self.orbit_centres[k]
@@ -312,6 +369,43 @@ class PlaybackData:
                               [c - [0, 0, arm], c + [0, 0, arm]]])  # fmt: skip
             out[name] = np.concatenate([seg, cross]).astype(np.float32)
         return out
+
+    def orbit_label(self, k: int) -> str:
+        """The orbit's name and its grid division, e.g. "BRG3 orbit, 1 div = 10 µm"."""
+        return f"{self.orbits[k][0]} orbit, 1 div = {self.orbit_divs_m[k] * 1e6:g} µm"
+
+    def orbit_grid(self, k: int) -> np.ndarray:
+        """(2·(2·ORBIT_DIVS + 1) + 1, 2, 3) static segments of orbit k: its grid lines (the
+        box's edges among them) and the leader from the box down to its station."""
+        c, R, D = self.orbit_centres[k], self.orbit_radius_m, ORBIT_DIVS
+        segs = []
+        for i in range(-D, D + 1):
+            a = R * i / D
+            segs.append([c + [0.0, a, -R], c + [0.0, a, R]])  # a line of constant u
+            segs.append([c + [0.0, -R, a], c + [0.0, R, a]])  # a line of constant w
+        segs.append([self.orbit_stations[k], c - [0.0, 0.0, R]])
+        return np.array(segs, np.float32)
+
+    def orbit_camera(self, fov_rad: float | None = None, aspect: float = 1.6):
+        """A camera square onto the row of orbit boxes (the picture plane x = 0), framing
+        the row and the machine under it (:class:`explorer.scene.CameraPose`)."""
+        from explorer.scene import (
+            DEFAULT_FOV_RAD,
+            VISIBLE_WIDTH_FRACTION,
+            CameraPose,
+            fit_distance,
+        )
+
+        fov = DEFAULT_FOV_RAD if fov_rad is None else fov_rad
+        R, c = self.orbit_radius_m, self.orbit_centres
+        lo = np.array([c[:, 1].min() - R, -self.geom.max_radius_m])
+        hi = np.array([c[:, 1].max() + R, c[:, 2].max() + 1.5 * R])
+        ext = hi - lo
+        # the look-at right of the row's middle: the GUI panel covers the page's right side
+        mid = 0.5 * (lo + hi) + [0.5 * (1.0 / VISIBLE_WIDTH_FRACTION - 1.0) * ext[0], 0.0]
+        dist = 1.1 * fit_distance(ext[0], ext[1], fov, VISIBLE_WIDTH_FRACTION * aspect)
+        look = np.array([0.0, mid[0], mid[1]])
+        return CameraPose(look + [dist, 0.0, 0.0], look, np.array([0.0, 0.0, 1.0]), 0.05)
 
     def frame(self, t_s: float, magnification: float) -> Frame:
         d, i = self._at(t_s)
@@ -332,35 +426,58 @@ class PlaybackScene:
         self.caption = caption
         self.trails = {}
         self.labels = []
+        self.grids = []
         tr = data.trails(data.t[0])
         for k, (name, _, _) in enumerate(data.orbits):
             col = np.zeros((TRAIL_SEGMENTS + 2, 2, 3), np.uint8)
             col[:] = TRAIL_COLOURS[k % len(TRAIL_COLOURS)]
             col[-2:] = CROSS_COLOUR
+            grid = data.orbit_grid(k)
+            gcol = np.zeros((len(grid), 2, 3), np.uint8)
+            gcol[:] = GRID_COLOUR
+            gcol[-1] = LEADER_COLOUR
+            self.grids.append(api.add_line_segments(
+                f"/simulation/orbit_grids/{name}", grid, colors=gcol, thickness=GRID_THICKNESS_M
+            ))  # fmt: skip
             self.trails[name] = api.add_line_segments(
                 f"/simulation/orbits/{name}", tr[name], colors=col, thickness=TRAIL_THICKNESS_M
             )
+        self.time_label = None
+        self.add_labels()
+
+    def add_labels(self, visible: bool = True) -> None:
+        """(Re)create the orbit labels and the time label. viser 1.1.1 may leave labels
+        blank that registered while the page was busy, until another label registers:
+        the tab calls this again a moment after the playback is built (as
+        :meth:`explorer.scene.SessionScene.add_labels`)."""
+        api, data, R = self.api, self.data, self.data.orbit_radius_m
+        text = self.text(data.t[0]) if self.time_label is None else self.time_label.text
+        for h in self.labels + ([self.time_label] if self.time_label is not None else []):
+            h.remove()
+        self.labels = []
+        for k, (name, _, _) in enumerate(data.orbits):
             c = data.orbit_centres[k]
             self.labels.append(api.add_label(
-                f"/simulation/orbit_labels/{name}", f"{name} orbit",
-                position=(c[0], c[1], c[2] + 1.15 * ORBIT_DRAWN_M), anchor="bottom-center",
+                f"/simulation/orbit_labels/{name}", data.orbit_label(k),
+                position=(c[0], c[1], c[2] + 1.05 * R), anchor="bottom-center",
+                visible=visible,
             ))  # fmt: skip
-        top = float(data.orbit_centres[:, 2].max()) + 1.6 * ORBIT_DRAWN_M
+        top = float(data.orbit_centres[:, 2].max()) + 1.5 * R
         mid = 0.5 * (data.geom.stations.y_m[0] + data.geom.stations.y_m[-1])
         self.time_label = api.add_label(
-            "/simulation/time", self.text(data.t[0]), position=(0.0, mid, top),
-            anchor="bottom-center",
+            "/simulation/time", text, position=(0.0, mid, top), anchor="bottom-center",
+            visible=visible,
         )  # fmt: skip
 
     def text(self, t_s: float) -> str:
         return f"{self.caption} — t = {t_s:.4f} s of {self.data.duration_s:.3f} s"
 
     def set_visible(self, on: bool) -> None:
-        for h in list(self.trails.values()) + self.labels + [self.time_label]:
+        for h in list(self.trails.values()) + self.grids + self.labels + [self.time_label]:
             h.visible = on
 
     def remove(self) -> None:
-        for h in list(self.trails.values()) + self.labels + [self.time_label]:
+        for h in list(self.trails.values()) + self.grids + self.labels + [self.time_label]:
             h.remove()
 
     def push(self, frame: Frame, scene, pad_frame: PadFrame | None = None,

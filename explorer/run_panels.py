@@ -65,6 +65,7 @@ DEFAULT_CHANNEL = "y_collar"
 PLOT_ASPECT = 1.25
 SCREENSHOT_SIZE = (720, 1280)
 RENDER_TIMEOUT_S = 30.0
+LABEL_REFRESH_S = 2.0  # the playback's labels re-created this long after it is built
 
 
 def _user(fn):
@@ -184,9 +185,16 @@ class RunPanel:
             self.rate.on_update(_user(tab.set_rate))
             self.modes = gui.add_button("Show mode shapes", disabled=True)
             self.modes.on_click(lambda e: tab.release_scene())
+            self.frame_orbits = gui.add_button(
+                "Frame orbits", disabled=True,
+                hint="camera square onto the row of orbit plots (the playback's first view)",
+            )  # fmt: skip
+            self.frame_orbits.on_click(lambda e: tab.frame_orbits())
             self.playback_md = gui.add_markdown("")
-        self.plots = {}
-        with gui.add_folder("Run plots"):
+        self.plots = {}  # built at the first run's plots (ensure_plots)
+        self._tab = tab
+        self.plots_folder = gui.add_folder("Run plots")
+        with self.plots_folder:
             self.channel = gui.add_dropdown("Trace channel", (DEFAULT_CHANNEL,),
                                             initial_value=DEFAULT_CHANNEL)  # fmt: skip
             self.channel.on_update(_user(tab.set_channel))
@@ -198,15 +206,6 @@ class RunPanel:
                 hint="overlay the previous run (time, orbit, spectrum)",
             )  # fmt: skip
             self.compare.on_update(_user(tab.set_compare))
-            tabs = gui.add_tab_group()
-            from explorer.linear_panels import PlotPanel  # the plots' panel: large view, PNG, CSV
-
-            for name in RUN_PLOTS:
-                with tabs.add_tab(RUN_PLOT_TITLES[name]):
-                    self.plots[name] = PlotPanel(
-                        gui, name, deliver=tab.deliver, popup_gui=gui, base_name=tab.base_name,
-                        aspect=PLOT_ASPECT, title=RUN_PLOT_TITLES[name],
-                    )  # fmt: skip
         with gui.add_folder("Run export"):
             self.exports = {}
             for kind, label in (
@@ -219,6 +218,26 @@ class RunPanel:
                 b = gui.add_button(label, disabled=True)
                 b.on_click(lambda e, kind=kind: tab.export(kind))
                 self.exports[kind] = b
+
+    def ensure_plots(self) -> dict:
+        """The run plots' tabs (a Plotly figure each), built when the first run's plots are
+        drawn, not with the page: the first Plotly figure sends plotly.js (~3 MB) to the
+        page, and four of them would hold up the first view of the scene for a tab that has
+        no run to plot yet."""
+        if not self.plots:
+            from explorer.linear_panels import PlotPanel  # large view, PNG, CSV
+
+            tab, gui = self._tab, self.gui
+            with self.plots_folder:
+                tabs = gui.add_tab_group()
+                for name in RUN_PLOTS:
+                    with tabs.add_tab(RUN_PLOT_TITLES[name]):
+                        self.plots[name] = PlotPanel(
+                            gui, name, deliver=tab.deliver, popup_gui=gui,
+                            base_name=tab.base_name, aspect=PLOT_ASPECT,
+                            title=RUN_PLOT_TITLES[name],
+                        )  # fmt: skip
+        return self.plots
 
 
 class SimulationTab:
@@ -250,6 +269,7 @@ class SimulationTab:
         self.data: PlaybackData | None = None
         self.pscene: PlaybackScene | None = None
         self.owns_scene = False
+        self._orbits_framed = False  # the first playback of the tab frames its orbits
         self.playing = True
         self.rate = RATES[DEFAULT_RATE]
         self.t_play = 0.0
@@ -324,9 +344,16 @@ class SimulationTab:
         if pn is None or self.closed:
             return
         name = self.settings.force_model
-        pn.force_model.options = self.force_model_options()
-        pn.force_model.value = self.force_model_label(name)
-        pn.estimate_md.content = self.estimate_text()
+        # only what changed is sent: rewriting the options closes a list the user has open
+        options = tuple(self.force_model_options())
+        if tuple(pn.force_model.options) != options:
+            pn.force_model.options = options
+        label = self.force_model_label(name)
+        if pn.force_model.value != label:
+            pn.force_model.value = label
+        text = self.estimate_text()
+        if pn.estimate_md.content != text:
+            pn.estimate_md.content = text
 
     # -------------------------------------------------------------------------- runs
 
@@ -433,6 +460,8 @@ class SimulationTab:
                 self.pscene = PlaybackScene(s.client.scene, data, cap)
             self.owns_scene = True
             self._dirty = True
+            first_view = not self._orbits_framed and s.view == "machine"
+            self._orbits_framed = True
             self.t_ready = time.perf_counter()
             self.t_first_frame = math.nan  # a frame of the previous run may have come since
         pn = self.panel
@@ -443,21 +472,50 @@ class SimulationTab:
             pn.play.disabled = False
             pn.play.value = True
             pn.modes.disabled = False
+            pn.frame_orbits.disabled = False
             for b in pn.exports.values():
                 b.disabled = False
             pn.playback_md.content = self.playback_text()
             chans = tuple(run.record.channel_names)
             pn.channel.options = chans
             pn.channel.value = self.channel if self.channel in chans else DEFAULT_CHANNEL
+        if first_view:  # a tab's first run: the orbits readable without looking for them
+            self.frame_orbits()
         s.s.animator.wake()
+        self.s.plot_queue.submit((s.id, "playback-labels"), self._relabel, LABEL_REFRESH_S)
+
+    def _relabel(self) -> None:
+        """The playback's labels once more (see :meth:`PlaybackScene.add_labels`)."""
+        with self._lock:
+            if self.pscene is not None and not self.closed:
+                self.pscene.add_labels(visible=self.owns_scene)
+
+    def frame_orbits(self) -> None:
+        """Put the tab's camera square onto the row of orbit plots."""
+        d, client = self.data, self.client
+        if d is None or client is None:
+            return
+        from explorer.scene import apply_camera
+
+        cam = client.camera
+        try:
+            fov, aspect = cam.fov, cam.image_width / max(cam.image_height, 1)
+        except (AttributeError, AssertionError):  # no camera message from the page yet
+            fov, aspect = None, 1.6
+        with client.atomic():
+            apply_camera(cam, d.orbit_camera(fov, aspect))
 
     def playback_text(self) -> str:
         d = self.data
         if d is None:
             return ""
+        scales = ", ".join(
+            f"{name} {d.orbit_divs_m[k] * 1e6:g} µm (peak {d.orbit_peaks_m[k] * 1e6:.3g})"
+            for k, (name, _, _) in enumerate(d.orbits)
+        )
         return (f"Shaft, collar and pad gaps ×{self.session.magnification:g} (the magnification "
-                f"of the mode view); orbits drawn ×{d.orbit_scale:.0f} (largest "
-                f"{d.orbit_peak_m * 1e6:.1f} µm); pads tilted and coloured by their mean film "
+                f"of the mode view); orbit plots above the machine, one grid division: "
+                f"{scales}; pads tilted and coloured by their mean film "
                 f"pressure from the Reynolds solution at the recorded collar state.")  # fmt: skip
 
     def set_playing(self, on: bool) -> None:
@@ -587,8 +645,9 @@ class SimulationTab:
         self.specs = specs
         pn = self.panel
         if pn is not None and not self.closed:
+            plots = pn.ensure_plots() if specs else pn.plots
             for name, spec in specs.items():
-                pn.plots[name].show_spec(spec)
+                plots[name].show_spec(spec)
         self.plots_version += 1
 
     # ------------------------------------------------------------------------ export

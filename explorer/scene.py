@@ -48,6 +48,13 @@ MACHINE_MIN_ORBIT_M = 0.05
 VISIBLE_WIDTH_FRACTION = 0.65  # share of the page width the GUI panel leaves to the scene
 PANEL_SHIFT = 0.22  # bearing view: orbit centre this share of the width right of the middle
 PICK_LABEL_LIFT_M = 0.01
+# viser's built-in environment map (an HDRI image) keeps software WebGL (SwiftShader, a
+# browser without GPU) at ~1 render frame/s even for a page with one mesh, against ~40 without
+# it (docs/explorer.md, "Page load and frame rate"): the scene is lit by viser's two default
+# directional lights (without shadow maps: nothing here casts a shadow) and this hemisphere
+# light in place of the environment's ambient part.
+HEMISPHERE_LIGHT = {"sky_color": (255, 255, 255), "ground_color": (120, 120, 130),
+                    "intensity": 1.6}  # fmt: skip
 BEARING_DIRECTION = {  # camera direction from the orbit centre (toward the camera)
     True: np.array([1.0, 0.0, 0.3]),  # exploded: nearly square onto the ring faces
     False: np.array([1.0, 0.0, 0.45]),  # pads on the collar: from the side, both rings' faces
@@ -149,6 +156,14 @@ def apply_camera(camera, pose: CameraPose) -> None:
     camera.look_at = pose.look_at
 
 
+def configure_lighting(api) -> None:
+    """Light a scene (``client.scene`` or ``server.scene``) without viser's environment map,
+    which software WebGL renders at ~1 frame/s (see :data:`HEMISPHERE_LIGHT`)."""
+    api.configure_environment_map(None)
+    api.configure_default_lights(True, cast_shadow=False)
+    api.add_light_hemisphere("/lights/hemisphere", **HEMISPHERE_LIGHT)
+
+
 class SessionScene:
     """The nodes of one tab's scene and their updates (``api``: a ``client.scene``)."""
 
@@ -163,6 +178,7 @@ class SessionScene:
         self.pressure_scale_pa = PRESSURE_SCALE_MIN_PA
         self._pick_cb: Callable[[str, int], None] | None = None
         api.set_up_direction("+z")
+        configure_lighting(api)
         self._build()
 
     # ------------------------------------------------------------------------ building

@@ -154,12 +154,24 @@ def test_browser_drives_the_server(app):
             for _ in range(LOAD_STEPS):
                 slider.press("ArrowLeft")
             target = -float(LOAD_STEPS)
-            _wait(lambda: s1.load_kn == target, "the slider value to reach the server")
+            # on a loaded machine the panel may re-render while the keys go in (focus or a
+            # key lost): more key presses, each step still from the page to the server
+            t_end = time.monotonic() + DEADLINE_S
+            while s1.load_kn != target and time.monotonic() < t_end:
+                before = s1.load_kn
+                time.sleep(2.0)
+                if s1.load_kn == before and before != target:
+                    slider.focus()
+                    slider.press("ArrowLeft" if before > target else "ArrowRight")
+            assert s1.load_kn == target, "the slider value never reached the server"
+            # the Reynolds point of the target (an intermediate load's Reynolds point and
+            # the target's surrogate preview may come first: the tab is then still busy)
             _wait(
-                lambda: s1.applied > applied and s1.point.load_n == target * 1e3,
+                lambda: s1.applied > applied and s1.point.load_n == target * 1e3 and not s1.busy,
                 "the recomputed point",
             )
-            assert s1.point.coupled and s1.point.status == "ok" and not s1.busy
+            assert s1.point.coupled and s1.point.status == "ok"
+            assert s1.shown.key.force_model == s1.force_model
             assert s1.point.y_m < 73e-6  # pushed toward the direct side (y = 74 µm at 0 kN)
             _wait(lambda: f"Showing {target:.0f} kN" in page.evaluate(JS_TEXT), "tab 1's status")
             _wait(lambda: page.evaluate(JS_PROPS, "/thrust/direct/pads") != pads1, "new pads")

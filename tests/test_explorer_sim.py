@@ -149,14 +149,61 @@ def test_playback_frame_shows_the_recorded_collar_and_journals(env, data):
     du = np.interp(t, rec.time_s, rec.channel("u_brg1")) - rec.channel("u_brg1")[0]
     dw = np.interp(t, rec.time_s, rec.channel("w_brg1")) - rec.channel("w_brg1")[0]
     end = seg[-3, 1]  # the last trail segment (the two after it are the centre cross)
-    # drawn in the picture plane: u along +y, w up
-    want = [0.0, data.orbit_scale * du, data.orbit_scale * dw]
-    np.testing.assert_allclose(end - centre, want, atol=1e-6)
-    # the largest orbit of the run is drawn ORBIT_DRAWN_M in radius
-    from explorer.playback import ORBIT_DRAWN_M
+    # drawn in the picture plane: u along +y, w up, at BRG1's own scale
+    scale = data.orbit_scales[k]
+    np.testing.assert_allclose(end - centre, [0.0, scale * du, scale * dw], atol=1e-6)
 
-    r = np.hypot(data.orbit_uw[..., 0], data.orbit_uw[..., 1]).max() * data.orbit_scale
-    assert r == pytest.approx(ORBIT_DRAWN_M)
+
+def test_orbit_boxes_hold_their_orbits_at_a_round_division_and_never_overlap(env, data):
+    """Each orbit fills its box at a 1-2-5 division (its label says which), the boxes of
+    BRG2 and the collar (0.26 m apart) are pushed apart, no box overlaps another or the
+    machine, and the leader of each box starts at its station."""
+    from explorer.playback import ORBIT_DIVS, ORBIT_GAP
+
+    am, geom, _, run = env
+    R = data.orbit_radius_m
+    assert R > 0.45 * 2  # at least twice the former fixed 0.45 m (issue 12: too small)
+    for k, (name, node, _) in enumerate(data.orbits):
+        div = data.orbit_divs_m[k]
+        mant = div / 10.0 ** math.floor(math.log10(div) + 1e-9)
+        assert min(abs(mant - m) for m in (1.0, 2.0, 5.0)) < 1e-9, (name, div)
+        # the peak, in divisions: inside the box (≤ ORBIT_DIVS), and more than 0.4 of it
+        # (the next smaller round division would not hold it)
+        n_div = data.orbit_peaks_m[k] / div
+        assert 0.4 * ORBIT_DIVS < n_div <= ORBIT_DIVS, (name, n_div)
+        assert data.orbit_scales[k] * div == pytest.approx(R / ORBIT_DIVS)
+        assert data.orbit_label(k).startswith(f"{name} orbit, 1 div = ")
+        assert data.orbit_label(k).endswith(f"{div * 1e6:g} µm")
+        y = geom.stations.y_m[geom.stations.node_bone[node]]
+        leader = data.orbit_grid(k)[-1]
+        assert leader[0, 1] == pytest.approx(y) and leader[1, 2] == pytest.approx(
+            data.orbit_centres[k, 2] - R
+        )
+        # every trail point inside its box
+        seg = data.trails(run.record.time_s[-1])[name][:-2].reshape(-1, 3) - data.orbit_centres[k]
+        assert np.abs(seg[:, 1:]).max() <= R * (1 + 1e-9)
+    yc = np.sort(data.orbit_centres[:, 1])
+    assert np.diff(yc).min() >= 2 * R * (1 + ORBIT_GAP) - 1e-9
+    assert data.orbit_centres[:, 2].min() - R > geom.max_radius_m  # above everything drawn
+    names = [o[0] for o in data.orbits]
+    assert {"BRG2", "collar"} <= set(names)
+
+
+def test_spread_keeps_free_positions_and_centres_crowded_groups():
+    from explorer.playback import nice_division, spread_1d
+
+    x = np.array([0.0, 10.0, 10.2, 20.0])
+    y = spread_1d(x, 2.0)
+    np.testing.assert_allclose(y, [0.0, 9.1, 11.1, 20.0])  # the pair centred on its mean
+    # a chain reaction: the pushed pair pushes its neighbour, the group centred on all three
+    y = spread_1d(np.array([10.2, 10.0, 12.0]), 2.0)
+    m = (10.2 + 10.0 + 12.0) / 3
+    np.testing.assert_allclose(y, [m, m - 2.0, m + 2.0], rtol=1e-12)
+    assert spread_1d(np.array([0.0, 0.1]), 2.0, lo=0.0).tolist() == [0.0, 2.0]
+    assert nice_division(33e-6, 2) == pytest.approx(20e-6)
+    assert nice_division(40e-6, 2) == pytest.approx(20e-6)
+    assert nice_division(41e-6, 2) == pytest.approx(50e-6)
+    assert nice_division(0.0) == 1e-6
 
 
 def test_shaft_condensation_is_exact_for_loads_at_the_recorded_dofs(env, data):

@@ -102,7 +102,13 @@ def test_simulation_through_the_page(app, tmp_path):
             s1.set_load_kn(LOAD_KN)
             assert s1.wait_idle(DEADLINE_S) and s1.point.load_n == LOAD_KN * 1e3
 
-            # the force model from its dropdown, the run's settings in their number boxes
+            # the force model from its dropdown, the run's settings in their number boxes; first
+            # the Reynolds time estimate (measured in the plot worker): it rewrites the
+            # dropdown's options, which closes the list if it is open
+            _wait(
+                lambda: "measured here" in page.evaluate("() => document.body.textContent"),
+                "the Reynolds estimate in the page",
+            )
             page.get_by_role("combobox", name="Simulation force model", exact=True).click()
             page.get_by_role("option", name="Linear", exact=True).click()
             _wait(lambda: sim.settings.force_model == "linear", "the force model on the server")
