@@ -22,7 +22,9 @@ film-failure flags against the dataset's statuses (Reynolds ``film_failure`` row
 missed, and ``ok`` rows flagged).
 
 Statics (``--statics``): the S-curve y(F_s) and the axial frequency from −200 to +50 kN at
-tilts 0 and 1e-4 rad (``solver.forces.report.static_curve``) against Reynolds.
+tilts 0 and 1e-4 rad (``solver.forces.report.static_curve``) against Reynolds, and the
+damping at rest C_yy there against the Reynolds linearization (the axial frequency's
+error is mostly C_yy's; ``ssv train --damping-at-rest``).
 """
 
 from __future__ import annotations
@@ -209,11 +211,14 @@ def accuracy(model, test_path: Path, spec) -> tuple[list[list], dict]:
 
 
 def statics(model, spec, model_dir: Path) -> list[list]:
-    """S-curve and axial frequency rows (load, tilt, y Reynolds, Δy µm, f Reynolds, Δf %)."""
+    """S-curve and axial frequency rows (load, tilt, y Reynolds, Δy µm, f Reynolds, Δf %,
+    C_yy Reynolds, ΔC_yy %): the damping at rest ``C_yy = −∂F_y/∂ẏ`` of the model at its
+    equilibrium against ``solver.thrust.linearize`` at the Reynolds equilibrium."""
     from solver.coupled import load_machine
     from solver.fe.assembly import assemble_structure
     from solver.forces import ReynoldsForceModel
     from solver.forces.report import static_curve
+    from solver.thrust import linearize
 
     machine = load_machine(model_dir)
     speed = machine.rotor.speed_rad_s
@@ -226,7 +231,11 @@ def statics(model, spec, model_dir: Path) -> list[list]:
         for k, load_n in enumerate(loads):
             df = 100 * (got.axial_frequency_hz[k] / ref.axial_frequency_hz[k] - 1)
             dy = (got.y_m[k] - ref.y_m[k]) * 1e6
-            out.append([load_n / 1e3, tilt, ref.y_m[k] * 1e6, dy, ref.axial_frequency_hz[k], df])
+            c_ref = linearize(spec, ref.y_m[k], speed, tilt).C[0, 0]
+            q = np.array([got.y_m[k], tilt, 0.0, 0.0, 0.0, 0.0])
+            c_got = -model.evaluate(q, speed, jacobian=True).jacobian[0, 0, 3]
+            out.append([load_n / 1e3, tilt, ref.y_m[k] * 1e6, dy, ref.axial_frequency_hz[k], df,
+                        c_ref / 1e6, 100 * (c_got / c_ref - 1)])  # fmt: skip
     return out
 
 
@@ -305,7 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         rows = statics(model, spec, args.model)
         print("\nS-curve and axial frequency against Reynolds")
         print(format_table(["load kN", "tilt rad", "y µm (Reynolds)", "Δy µm", "f Hz (Reynolds)",
-                            "Δf %"], rows, floatfmt=".3g"))  # fmt: skip
+                            "Δf %", "C_yy MN s/m (Reynolds)", "ΔC_yy %"], rows,
+                           floatfmt=".3g"))  # fmt: skip
         dy = max(abs(r[3]) for r in rows)
         df = max(abs(r[5]) for r in rows)
         print(f"max |Δy| {dy:.2f} µm (target 2), max |Δf| {df:.2f} % (target 2)")

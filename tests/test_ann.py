@@ -655,3 +655,67 @@ def test_docs_python_example_runs():
     fb = env["fb"]
     assert fb.ok.all() and fb.forces.shape == (1, 3) and fb.jacobian.shape == (1, 3, 6)
     assert fb.min_film_m.shape == (1,)
+
+
+def _reynolds_rows(tmp_path):
+    """A tiny real dataset (the Reynolds solver): 25 aligned states and 26 tilted states
+    at rest, 120 states in motion with |ydot| >= 0.1 m/s (none near rest)."""
+    rng = np.random.default_rng(4)
+    line = np.zeros((25, 6))
+    line[:, 0] = np.linspace(-120e-6, 120e-6, 25)
+    static = np.zeros((26, 6))
+    static[:, 0] = np.tile(np.linspace(-120e-6, 120e-6, 13), 2)
+    static[:, 1] = np.repeat([-5e-5, 5e-5], 13)
+    moving = np.zeros((120, 6))
+    moving[:, 0] = rng.uniform(-120e-6, 120e-6, 120)
+    moving[:, 1:3] = rng.uniform(-5e-5, 5e-5, (120, 2))
+    moving[:, 3] = rng.choice([-1.0, 1.0], 120) * rng.uniform(0.1, 0.4, 120)
+    moving[:, 4:6] = rng.uniform(-0.05, 0.05, (120, 2))
+    x = np.concatenate([line, static, moving])
+    ref = evaluate_many(SPEC, x, SPEED)
+    assert not ref.failed.any()
+    meta = {
+        "format": "ssv-dataset",
+        "version": 1,
+        "bearing": {"path": SPEC.source, "sha256": file_sha256(SPEC.source)},
+        "solver": solver_settings(SPEC),
+        "seed": 4,
+        "design": {"text": "custom"},
+        "command": "ssv dataset --design custom --seed 4 --out reynolds.npz",
+    }
+    n = len(x)
+    ds = Dataset(x, np.full(n, SPEED), ref.forces, np.zeros(n, np.int8), ref.min_film_m,
+                 np.zeros(n, np.int16), ("custom",), meta)  # fmt: skip
+    return write_dataset(tmp_path / "reynolds.npz", ds)
+
+
+def test_damping_at_rest_is_the_reynolds_linearization(tmp_path):
+    """``ssv train --damping-at-rest``: the rate net's R_j(x, 0) are fitted to the exact
+    linearization's C at the 51 rows at rest, so the trained net's damping at rest
+    ``−∂F/∂v`` at fresh static states equals solver.thrust.linearize's C (its rows in
+    motion have |ydot| >= 0.1 m/s: without these rows the damping at rest is an
+    extrapolation, 15–80 % off on this set). A wrong sign, gate scale, output transform
+    derivative or film weight in the targets is off by O(1)."""
+    pytest.importorskip("torch")
+    from solver.thrust import linearize
+
+    data = _reynolds_rows(tmp_path)
+    out = tmp_path / "ann.npz"
+    rc = ssv(["train", "--dataset", str(data), "--arch", "10,10", "--static-arch", "6,6",
+              "--line-arch", "6,6", "--max-epochs", "150", "--rate-max-epochs", "400",
+              "--patience", "100", "--seed", "0", "--threads", "1", "--damping-at-rest",
+              "--damping-weight", "10", "--out", str(out)])  # fmt: skip
+    assert rc == 0
+    meta = json.loads(sidecar_path(out).read_text())
+    assert meta["dataset"]["damping_rows"] == 51 and meta["training"]["damping_at_rest"]
+    assert "--damping-at-rest --damping-weight 10" in meta["command"]
+    q = np.zeros((4, 6))
+    q[:, 0] = [-95e-6, -33e-6, 41e-6, 87e-6]
+    q[:, 1] = [0.0, 2e-5, 0.0, -3e-5]
+    C = np.array([linearize(SPEC, r[0], SPEED, r[1], r[2]).C for r in q])
+    fb = load(SPEC, path=out).evaluate(q, SPEED, jacobian=True)
+    assert fb.ok.all()
+    # C_yy (0.24–3.8 MN s/m here) within 10 % (these tiny nets reach 0.4–5 %; with weight
+    # 1 or without the rows at rest 15–80 %; the tilt dampings, small against the
+    # moments' scale, are learnt to ~35 %)
+    np.testing.assert_allclose(-fb.jacobian[:, 0, 3], C[:, 0, 0], rtol=0.10)

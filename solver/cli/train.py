@@ -3,7 +3,9 @@
     ssv train --dataset FILE [--dataset FILE ...] [--arch 60,60] [--static-arch 32,32]
               [--line-arch 16,16] [--speed-input] [--seed S] [--max-epochs N]
               [--rate-max-epochs N] [--patience P]
-              [--optimizer lbfgs|adam] [--output-transform asinh|linear] [--threads T]
+              [--optimizer lbfgs|adam] [--output-transform asinh|linear]
+              [--damping-at-rest] [--damping-weight W] [--damping-y-max-um Y]
+              [--threads T]
               [--out PATH] [--progress] [--json]
 
 The rows at rest without tilt train the line net, the other rows at rest the static net,
@@ -117,6 +119,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         "c the median |F| (default), or F itself (linear, the reference's)",
     )
     p.add_argument(
+        "--damping-at-rest",
+        action="store_true",
+        help="also fit the rate net's damping at rest (dF/d(ydot, thetadot, psidot) at zero "
+        "rates) to the Reynolds linearization at every ok row at rest (~6 ms a state)",
+    )
+    p.add_argument(
+        "--damping-weight",
+        type=float,
+        default=d.damping_weight,
+        help="loss weight of a damping-at-rest row against a force row "
+        f"(default {d.damping_weight:g})",
+    )
+    p.add_argument(
+        "--damping-y-max-um",
+        type=float,
+        default=None,
+        help="only the rows at rest with |y| <= this (µm) give damping rows (default: all)",
+    )
+    p.add_argument(
         "--threads", type=int, default=d.threads, help=f"torch threads (default {d.threads})"
     )
     p.add_argument(
@@ -158,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
         optimizer=args.optimizer,
         threads=args.threads,
         output_transform=args.output_transform,
+        damping_weight=args.damping_weight,
+        damping_y_max_m=None if args.damping_y_max_um is None else args.damping_y_max_um / 1e6,
     )
 
     def progress(stage: str, e: int, tr: float, va: float) -> None:
@@ -171,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
         out,
         config,
         speed_input=args.speed_input,
+        damping=args.damping_at_rest,
         command=_command_of(args, out),
         on_epoch=progress if args.progress else None,
     )
@@ -229,6 +253,10 @@ def _command_of(args: argparse.Namespace, out: Path) -> str:
         "--out",
         str(out),
     ]
+    if args.damping_at_rest:
+        parts += ["--damping-at-rest", "--damping-weight", f"{args.damping_weight:g}"]
+        if args.damping_y_max_um is not None:
+            parts += ["--damping-y-max-um", f"{args.damping_y_max_um:g}"]
     if args.speed_input:
         parts.append("--speed-input")
     if args.model is not None:

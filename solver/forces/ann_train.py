@@ -99,6 +99,11 @@ class TrainConfig:
     optimizer: str = "lbfgs"
     threads: int = 1
     output_transform: str = "asinh"
+    #: weight of the damping-at-rest rows in the rate net's loss (relative to a row of
+    #: forces; used only when damping states are given, :func:`train_network`)
+    damping_weight: float = 1.0
+    #: the damping rows' states: |y| at most this (m; None: all rows at rest)
+    damping_y_max_m: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("hidden", "static_hidden", "line_hidden"):
@@ -118,6 +123,10 @@ class TrainConfig:
             raise ValueError("max_epochs, patience and threads must be >= 1")
         if self.rate_max_epochs is not None and self.rate_max_epochs < 1:
             raise ValueError("rate_max_epochs must be >= 1 (or None)")
+        if self.damping_y_max_m is not None and not self.damping_y_max_m > 0:
+            raise ValueError(f"damping_y_max_m must be > 0 (or None), got {self.damping_y_max_m}")
+        if not (math.isfinite(self.damping_weight) and self.damping_weight > 0):
+            raise ValueError(f"damping_weight must be a positive number, got {self.damping_weight}")
 
 
 @dataclass(frozen=True)
@@ -225,6 +234,7 @@ def fit_mlp(
     *,
     mask=None,
     gates=None,
+    weights=None,
     on_epoch: Callable[[int, float, float], None] | None = None,
 ) -> Fit:
     """Train one tanh net on scaled ``inputs`` (N, d) → scaled ``targets`` (N, m).
@@ -232,8 +242,9 @@ def fit_mlp(
     ``mask`` (N, m) bool: the entries that have a target (the loss is the mean squared
     error over them; default all). With ``gates`` (N, G) the net has ``G·m`` outputs and its
     prediction is ``Σ_j gates_j · out_j`` (``out_j`` the j-th group of m outputs): a gated
-    stage, zero where its gates are. ``on_epoch(epoch, train_mse, val_mse)`` after every
-    epoch."""
+    stage, zero where its gates are. ``weights`` (N,) > 0: per-row weights of the squared
+    errors (the loss is ``Σ w r² / Σ w`` over the masked-in entries; default 1).
+    ``on_epoch(epoch, train_mse, val_mse)`` after every epoch."""
     torch = require_torch()
     x = np.asarray(inputs, float)
     t = np.asarray(targets, float)
@@ -244,12 +255,15 @@ def fit_mlp(
     if not (np.isfinite(x).all() and np.isfinite(t[m]).all()):
         raise ValueError("training data must be finite where masked in (drop the failed rows)")
     t = np.where(m, t, 0.0)
+    wt = np.ones(x.shape[0]) if weights is None else np.asarray(weights, float)
+    if wt.shape != (x.shape[0],) or not (np.isfinite(wt).all() and (wt > 0).all()):
+        raise ValueError(f"weights {wt.shape}: expected (N,) = ({x.shape[0]},), finite, > 0")
     rows = split_rows(x.shape[0], config.split, config.seed)
     gated = gates is not None
     X = torch.from_numpy(x)
     X0 = torch.from_numpy(np.asarray(gates, float)) if gated else None
     n_gates = X0.shape[1] if gated else 1
-    T, M = torch.from_numpy(t), torch.from_numpy(m.astype(float))
+    T, M = torch.from_numpy(t), torch.from_numpy(m.astype(float) * wt[:, None])
     part = {k: (X[v], None if X0 is None else X0[v], T[v], M[v]) for k, v in rows.items()}
     for k, (_, _, _, mk) in part.items():
         if float(mk.sum()) == 0:
@@ -268,8 +282,8 @@ def fit_mlp(
 
     def loss_of(theta, p):
         xa, xb, ta, ma = p
-        r = (predict(theta, xa, xb) - ta) * ma
-        return (r * r).sum() / ma.sum()
+        r = predict(theta, xa, xb) - ta
+        return (r * r * ma).sum() / ma.sum()
 
     state = {"best": math.inf, "best_epoch": 0, "theta": mlp.theta0.clone(), "epoch": 0,
              "evals": 0, "history": [], "stopped": "max_epochs"}  # fmt: skip
@@ -419,6 +433,60 @@ def _stage_sum(stages: Sequence[Stage], f: np.ndarray, d: int) -> np.ndarray:
     return g
 
 
+@dataclass(frozen=True)
+class DampingRows:
+    """The exact linearization at static states (:func:`damping_at_rest`): ``inputs``
+    (M, 6 or 7; rates zero), ``forces`` (M, 3) and the damping ``C`` (M, 3, 3),
+    ``C_ij = −∂F_i/∂v_j`` over ``v = (ẏ, θ̇, ψ̇)`` (:func:`solver.thrust.linearize`)."""
+
+    inputs: np.ndarray
+    forces: np.ndarray
+    C: np.ndarray
+
+    def __post_init__(self) -> None:
+        x, F, C = (np.asarray(getattr(self, n), float) for n in ("inputs", "forces", "C"))
+        m = x.shape[0] if x.ndim == 2 else -1
+        if x.ndim != 2 or x.shape[1] not in (6, 7) or F.shape != (m, 3) or C.shape != (m, 3, 3):
+            raise ValueError(f"damping inputs {x.shape}, forces {F.shape}, C {C.shape}: "
+                             "expected (M, 6|7), (M, 3), (M, 3, 3)")  # fmt: skip
+        if m < 1 or not (np.isfinite(x).all() and np.isfinite(F).all() and np.isfinite(C).all()):
+            raise ValueError("damping rows must be finite (ok states only) and at least one")
+        if np.any(x[:, 3:6] != 0.0):
+            raise ValueError("damping rows are states at rest: their rates must be zero")
+        for n, v in (("inputs", x), ("forces", F), ("C", C)):
+            object.__setattr__(self, n, v)
+
+
+def _damping_rows(damp: DampingRows, coords, config, scale, gate_scale, g_hi, cols, d):
+    """The rate net's rows of ``R_j(x, 0)`` (:func:`train_network`): scaled-unit inputs
+    (3M, n) at rest (not yet mapped to [−1, 1]), targets (3M, 4), one-hot gates (3M, 3),
+    masks (3M, 4) (forces only) and relative weights (3M,), ``1/max(1, |target|)²``."""
+    x = damp.inputs
+    if x.shape[1] != d:
+        raise ValueError(f"damping inputs have {x.shape[1]} columns, the rows {d}")
+    w = coords.weight(x[:, 0])
+    u = damp.forces * w[:, None]
+    if config.output_transform == "asinh":
+        dT = 1.0 / np.sqrt(np.asarray(scale, float) ** 2 + u * u)  # d asinh(u/c)/du
+    else:
+        dT = np.ones_like(u)
+    dg_dv = -(dT * w[:, None])[:, :, None] * damp.C  # (M, 3 outputs, 3 rates)
+    m, n_g = x.shape[0], len(gate_scale)
+    a = coords.features(x)[:, cols]
+    tgt = np.zeros((m, n_g, len(LEARNT)))
+    tgt[:, :, :3] = np.swapaxes(dg_dv, 1, 2) * (gate_scale[:, None] / g_hi[:3])[None]
+    mask = np.zeros((m, n_g, len(LEARNT)), bool)
+    mask[:, :, :3] = True
+    gates = np.broadcast_to(np.eye(n_g), (m, n_g, n_g))
+    tgt = tgt.reshape(-1, len(LEARNT))
+    # relative weights: the slope extrapolated over the whole gate range reaches ~15 near
+    # the walls (the residuals in motion are <= 1): an error of a given fraction of it
+    # weighs as much as at a slope of 1
+    rel = 1.0 / np.maximum(1.0, np.abs(tgt[:, :3]).max(axis=1)) ** 2
+    return (np.repeat(a, n_g, axis=0), tgt, gates.reshape(-1, n_g).copy(),
+            mask.reshape(-1, len(LEARNT)), rel)  # fmt: skip
+
+
 def train_network(
     inputs,
     forces,
@@ -426,6 +494,7 @@ def train_network(
     spec,
     config: TrainConfig = TrainConfig(),
     *,
+    damping: DampingRows | None = None,
     on_epoch: Callable[[str, int, float, float], None] | None = None,
 ) -> TrainResult:
     """Train the line, static and rate nets for the bearing ``spec`` on rows ``inputs``
@@ -433,6 +502,14 @@ def train_network(
     to be learnt: FAILED rows) and ``min_film_m`` (N,) (NaN where unknown). Rows at rest
     with zero tilt train the line net, the other rows at rest the static net, the rows in
     motion the rate net, each on the residual of the nets before it.
+
+    ``damping`` (:class:`DampingRows`, e.g. :func:`damping_at_rest`): the exact damping
+    ``C = −∂F/∂(ẏ, θ̇, ψ̇)`` at static states. The rate part is ``Σ_j (v_j/a_j) R_j(x, v)``,
+    so its derivative at rest is ``∂g/∂v_j = g_hi R_j(x, 0)/a_j``: each state adds three
+    rows to the rate net, ``R_j(x, 0) = a_j ∂g/∂v_j / g_hi`` (gate ``j`` one-hot, rates
+    zero; ``∂g/∂v = T′(wF) w ∂F/∂v``; the film is not supervised), weighted
+    ``config.damping_weight / max(1, |R_j|)²`` (a relative error: the extrapolated slopes
+    reach ~15 near the walls, the residuals in motion stay within 1).
     ``on_epoch(stage, epoch, train_mse, val_mse)``."""
     x = np.asarray(inputs, float)
     F = np.asarray(forces, float)
@@ -495,8 +572,18 @@ def train_network(
             cfg = config
             if name == "rate" and config.rate_max_epochs is not None:
                 cfg = replace(config, max_epochs=config.rate_max_epochs)
-            fit = fit_mlp(to_unit(a, lo, hi), resid / g_hi, hidden[k], cfg, mask=mk,
-                          gates=gf / gate_scale, on_epoch=cb)  # fmt: skip
+            xin, tgt, gates, wts = a, resid / g_hi, gf / gate_scale, np.ones(a.shape[0])
+            if name == "rate" and damping is not None:
+                xd, td, gd, md, rel = _damping_rows(damping, coords, config, scale, gate_scale,
+                                               g_hi, cols, d)  # fmt: skip
+                lo, hi = np.minimum(lo, xd.min(axis=0)), np.maximum(hi, xd.max(axis=0))
+                xin, tgt, gates = (
+                    np.concatenate(p) for p in ((a, xd), (tgt, td), (gf / gate_scale, gd))
+                )
+                mk = np.concatenate([mk, md])
+                wts = np.concatenate([wts, config.damping_weight * rel])
+            fit = fit_mlp(to_unit(xin, lo, hi), tgt, hidden[k], cfg, mask=mk, gates=gates,
+                          weights=wts, on_epoch=cb)  # fmt: skip
         stages.append(Stage(fit.network, lo, hi, g_lo, g_hi, gate_scale))
         fits.append(fit)
     x_lo, x_hi = ranges_of(x[~at_rest])
@@ -511,6 +598,34 @@ def train_network(
         torch_version=str(torch.__version__),
         counters={f"{name}_rows": c for (name, _, _), c in zip(STAGES, counts, strict=True)},
     )
+
+
+def damping_at_rest(spec, inputs, *, speed_rad_s: float | None = None) -> DampingRows:
+    """The exact damping at the static states ``inputs`` (M, 6 or 7: ``y, θ, ψ``, rates
+    zero, the speed as 7th column or ``speed_rad_s``): :func:`solver.thrust.linearize`
+    (the Reynolds sensitivities, about 6 ms a state) at each; states it fails are left
+    out."""
+    from solver.thrust import linearize
+
+    x = np.asarray(inputs, float)
+    if x.ndim != 2 or x.shape[1] not in (6, 7):
+        raise ValueError(f"damping states {x.shape}: expected (M, 6|7)")
+    if x.shape[1] == 6 and speed_rad_s is None:
+        raise ValueError("damping states without a speed column need speed_rad_s")
+    keep, F, C = [], [], []
+    for i, row in enumerate(x):
+        w = float(row[6]) if x.shape[1] == 7 else float(speed_rad_s)
+        lin = linearize(spec, float(row[0]), w, float(row[1]), float(row[2]))
+        if lin.failed or not (np.isfinite(lin.C).all() and np.isfinite(lin.forces0).all()):
+            continue
+        keep.append(i)
+        F.append(lin.forces0)
+        C.append(lin.C)
+    if not keep:
+        raise AnnError(f"the linearization failed at all {x.shape[0]} damping states")
+    xs = x[keep].copy()
+    xs[:, 3:6] = 0.0
+    return DampingRows(xs, np.array(F), np.array(C))
 
 
 # ------------------------------------------------------------------------ from a dataset
@@ -559,13 +674,16 @@ def train_from_dataset(
     config: TrainConfig = TrainConfig(),
     *,
     speed_input: bool = False,
+    damping: bool = False,
     command: str = "",
     on_epoch: Callable[[str, int, float, float], None] | None = None,
 ) -> tuple[TrainResult, dict[str, Any]]:
     """Train on the rows of one or more ``ssv-dataset`` files made for ``spec`` (states at
     rest for the static net, e.g. ``factorial-ends:61x9x9x1x1x1``, and states in motion for
     the rate net, e.g. ``ends:9000,lhs:7000``) and write ``out`` (.npz) and its sidecar
-    (docs/ann.md). Returns the result and the sidecar record."""
+    (docs/ann.md). ``damping``: also supervise the rate net's damping at rest with the
+    exact linearization at every ``ok`` row at rest (:func:`damping_at_rest`,
+    :func:`train_network`). Returns the result and the sidecar record."""
     from solver.doe.dataset import file_sha256, read_dataset
 
     if isinstance(dataset_paths, str | Path):
@@ -591,7 +709,15 @@ def train_from_dataset(
             f"the datasets hold different speeds {speeds} rad/s: train with the "
             "speed as an input (--speed-input) or on one speed"
         )
-    res = train_network(x, F, h, spec, config, on_epoch=on_epoch)
+    damp, damp_s = None, 0.0
+    if damping:
+        t0 = time.perf_counter()
+        rest = np.isfinite(F).all(axis=1) & ~np.any(x[:, 3:6] != 0.0, axis=1)
+        if config.damping_y_max_m is not None:
+            rest &= np.abs(x[:, 0]) <= config.damping_y_max_m
+        damp = damping_at_rest(spec, x[rest], speed_rad_s=speed_range[0])
+        damp_s = time.perf_counter() - t0
+    res = train_network(x, F, h, spec, config, damping=damp, on_epoch=on_epoch)
     meta = sets[0].metadata
     files = [
         {
@@ -642,11 +768,14 @@ def train_from_dataset(
             "training_rows": int(np.isfinite(F).all(axis=1).sum()),
             **{f"{name}_rows": res.counters[f"{name}_rows"] for name, _, _ in STAGES},
             "files": files,
+            "damping_rows": 0 if damp is None else int(damp.inputs.shape[0]),
         },
         "training": {
             **{k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
             **{name: _fit_record(fit) for (name, _, _), fit in zip(STAGES, res.fits, strict=True)},
             "seconds": round(res.seconds, 2),
+            "damping_at_rest": bool(damping),
+            "damping_seconds": round(damp_s, 2),
             "torch": res.torch_version,
         },
         "mse": {name: fit.mse for (name, _, _), fit in zip(STAGES, res.fits, strict=True)},
@@ -669,10 +798,12 @@ def _repo_relative(path: str) -> str:
 
 __all__ = [
     "OPTIMIZERS",
+    "DampingRows",
     "TORCH_PIN",
     "Fit",
     "TrainConfig",
     "TrainResult",
+    "damping_at_rest",
     "fit_mlp",
     "learnt_targets",
     "require_torch",
