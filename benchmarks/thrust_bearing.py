@@ -8,7 +8,8 @@ smooth trajectory evaluated state by state (cold, and warm-started from the prev
 state), and the cold batched throughput (states/s) of random states of the feasible barrel
 on 1 and 2 processes (issue 10 targets: >= 300 states/s on 2 processes, <= 3 ms per warm
 trajectory state; the 2-process pool is kept between calls, its first call is shown
-apart). The load average is printed with the figures: the machines are shared,
+apart; the warm state's time outside the Newton kernel, the Python around it, is shown
+too). The load average is printed with the figures: the machines are shared,
 so the per-state rows also give CPU time (``time.process_time``), the figure least disturbed
 by other jobs; "2 x 1-core CPU rate" is what 2 dataset workers reach on 2 free cores.
 The numpy path (:mod:`solver._jit`, used while the kernels compile) is timed too.
@@ -86,6 +87,30 @@ def per_state(spec, states, warm: bool) -> tuple[float, float]:
         r = evaluate(spec, s, OMEGA, warm=r.warm if (warm and r is not None) else None)
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts[2:]), (time.process_time() - c0) / (len(states) - 2)
+
+
+def outside_kernel(spec, states) -> float:
+    """Mean wall seconds per warm-started state spent outside the Newton kernel (the
+    Python around it, issue 10): the kernel is timed through a wrapper for one pass."""
+    per_state(spec, states[:3], True)  # the kernels are loaded before the wrapper goes in
+    kernel, spent = padmod._newton_kernel, [0.0]
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        out = kernel(*args)
+        spent[0] += time.perf_counter() - t0
+        return out
+
+    padmod._newton_kernel = timed
+    try:
+        r = None
+        t0 = time.perf_counter()
+        for s in states:
+            r = evaluate(spec, s, OMEGA, warm=None if r is None else r.warm)
+        total = time.perf_counter() - t0
+    finally:
+        padmod._newton_kernel = kernel
+    return (total - spent[0]) / len(states)
 
 
 def cpu_rate(fn, n: int, repeat: int = 3) -> float:
@@ -181,6 +206,8 @@ def main() -> None:
         runs = [per_state(spec, traj, warm=warm) for _ in range(3)]
         rows.append((f"trajectory state, {label} evaluate", statistics.median(r[0] for r in runs)))
         rows.append((f"trajectory state, {label} evaluate, CPU", min(r[1] for r in runs)))
+    rows.append(("  warm-started: outside the Newton kernel (best of 3)",
+                 min(outside_kernel(spec, traj) for _ in range(3))))  # fmt: skip
     _jit.set_mode("numpy")
     rows.append(("numpy path: bearing evaluation, with velocities",
                  median_time(lambda: evaluate(spec, states[7], OMEGA), 10)))  # fmt: skip

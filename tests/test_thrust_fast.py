@@ -18,7 +18,7 @@ from scipy.linalg import lapack
 from solver import _jit
 from solver._blas import single_thread_blas
 from solver.paths import default_model_path
-from solver.thrust import evaluate, film, linearize, load_thrust_bearing, static_equilibrium
+from solver.thrust import evaluate, film, linearize, load_thrust_bearing, pad, static_equilibrium
 from solver.thrust import reynolds as rey
 from solver.thrust.bearing import WarmStart, side_grid
 
@@ -334,6 +334,57 @@ def test_warm_start_is_frozen_and_checked(spec):
     coarse = spec.with_grid(10, 15)
     with pytest.raises(ValueError, match="warm start"):
         evaluate(coarse, [0.0, 0, 0], OMEGA, warm=r.warm)
+
+
+def test_evaluate_fast_path_is_the_per_side_assembly(spec):
+    """evaluate() solves all pads as one set with a cached layout (issue 10); along a warm
+    trajectory (and cold, with fields) its planes, tilts, loads, cavitated sets, tilt
+    predictor and collar loads are those of the per-side route (film.pad_planes per side,
+    pad.solve_pad_sets, film.collar_loads) to 1e-13; result arrays are independent of the
+    warm start and of the next call's."""
+    nd = spec.direct.n_pads
+    grids = [side_grid(spec, sd) for sd in spec.sides]
+    mu = spec.oil.viscosity_along_arc
+    r = None
+    for k, s in enumerate(whirl(5)):
+        warm = r.warm if r is not None else None
+        r = evaluate(spec, s, OMEGA, warm=warm, fields=k == 4)
+        planes = [film.pad_planes(sd, spec.clearance_m, s) for sd in spec.sides]
+        stacked = np.concatenate([np.stack(pl, axis=1) for pl in planes])
+        assert np.array_equal(r.warm.planes, stacked)
+        betas = actives = None
+        if warm is not None:
+            b = warm.predicted_tilts(stacked)
+            betas, actives = (b[:nd], b[nd:]), (warm.cavitated[:nd], warm.cavitated[nd:])
+        sols = pad.solve_pad_sets(grids, planes, OMEGA, mu, betas=betas, actives=actives,
+                                  tilt_gradient=warm is not None, fields=k == 4)  # fmt: skip
+        tot = sum(np.array(film.collar_loads(sd, o.load_n, o.s_xi, o.s_eta))
+                  for sd, o in zip(spec.sides, sols, strict=True))  # fmt: skip
+        cat = lambda name, sols=sols: np.concatenate([getattr(o, name) for o in sols])  # noqa: E731
+        assert np.allclose(r.forces, tot, rtol=1e-13, atol=0)
+        for got, name in [(r.tilt_rad, "beta"), (r.load_n, "load_n"),
+                          (r.pivot_moment_nm, "s_eta"), (r.pad_min_film_m, "min_film_m"),
+                          (r.pivot_film_m, "pivot_film_m")]:  # fmt: skip
+            assert np.allclose(got, cat(name), rtol=1e-13, atol=1e-300), name
+        assert np.array_equal(r.warm.cavitated, cat("active"))
+        if warm is not None:
+            assert np.allclose(r.warm.tilt_gradient, cat("tilt_gradient"), rtol=1e-13, atol=0)
+        else:
+            assert not r.warm.tilt_gradient.any()
+        assert r.reynolds_solves == r.newton_iterations == sum(o.solves for o in sols)
+        assert r.pad_side == ("direct",) * nd + ("reverse",) * spec.reverse.n_pads
+        assert np.array_equal(r.pad_index, np.r_[np.arange(nd), np.arange(spec.reverse.n_pads)])
+    for f, o in zip(r.fields, sols, strict=True):
+        assert np.allclose(f.pressure_pa, o.pressure, rtol=1e-13, atol=0)
+        assert np.array_equal(f.cavitated, o.cavitated)
+    for name in ("tilt_rad", "cavitated", "planes", "tilt_gradient"):
+        assert not getattr(r.warm, name).flags.writeable, name
+    tilts = r.warm.tilt_rad.copy()
+    r.tilt_rad[:] = 0.0  # the result's arrays are its own
+    r.pad_index[:] = -1
+    assert np.array_equal(r.warm.tilt_rad, tilts)
+    r2 = evaluate(spec, whirl(6)[5], OMEGA, warm=r.warm)
+    assert np.array_equal(r2.pad_index[:nd], np.arange(nd))
 
 
 @pytest.mark.parametrize("load_n,tilt", [(-200e3, 0.0), (-15e3, 0.0), (20e3, 1e-4)])

@@ -13,8 +13,9 @@ NaN), ``not_converged`` (a pad tilt or cavitation set did not converge: forces a
 ``failed`` is True for every status but ``ok``; ``outcome`` adds the work counters.
 
 All pads of a call (both sides, and in :func:`evaluate_many` a chunk of states) go to one
-kernel call (:func:`solver.thrust.pad.solve_pad_sets`): the sides have the same grid counts,
-so their pads share the lanes of the lock-step band Cholesky.
+kernel call (:func:`solver.thrust.pad.solve_pad_sets`; :func:`evaluate` calls its array
+core ``_solve_flat`` with all pads stacked): the sides have the same grid counts, so their
+pads share the lanes of the lock-step band Cholesky.
 
 Warm start (issue 10): every :class:`BearingResult` carries a :class:`WarmStart` (tilts,
 cavitated sets and the first-order tilt predictor at its state); passing it to the next
@@ -33,6 +34,7 @@ import threading
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -94,6 +96,19 @@ class WarmStart:
             a = np.array(getattr(self, name), copy=True)
             a.setflags(write=False)
             object.__setattr__(self, name, a)
+
+    @classmethod
+    def _owned(cls, tilt_rad, cavitated, planes, tilt_gradient) -> WarmStart:
+        """A warm start taking arrays nobody else holds: made read-only, not copied."""
+        w = object.__new__(cls)
+        for name, a in zip(
+            ("tilt_rad", "cavitated", "planes", "tilt_gradient"),
+            (tilt_rad, cavitated, planes, tilt_gradient),
+            strict=True,
+        ):
+            a.setflags(write=False)
+            object.__setattr__(w, name, a)
+        return w
 
     def predicted_tilts(self, planes: np.ndarray) -> np.ndarray:
         """First-order tilts at new film planes (n_pads, 6)."""
@@ -157,16 +172,11 @@ def _planes(spec, states):
     return out, shapes
 
 
-def _solve_sides(
-    spec, states, omega, *, betas=None, actives=None, fields=False, gradient=False, planes=None
-):
+def _solve_sides(spec, states, omega):
     """Both sides at the states (N, 6) in one kernel call: [(PadSolution, grid, (N, n))]."""
-    planes, shapes = _planes(spec, states) if planes is None else planes
+    planes, shapes = _planes(spec, states)
     grids = [side_grid(spec, side) for side in spec.sides]
-    sols = pad.solve_pad_sets(
-        grids, planes, omega, spec.oil.viscosity_along_arc, betas=betas, actives=actives,
-        fields=fields, tilt_gradient=gradient,
-    )  # fmt: skip
+    sols = pad.solve_pad_sets(grids, planes, omega, spec.oil.viscosity_along_arc)
     return list(zip(sols, grids, shapes, strict=True))
 
 
@@ -177,11 +187,6 @@ def _side_loads(side, sol, shape):
     )
 
 
-def _stacked(planes) -> np.ndarray:
-    """(n_pads, 6) plane coefficients, direct then reverse, from the per-side tuples."""
-    return np.concatenate([np.stack(p, axis=1) for p in planes])
-
-
 def _as_state(state) -> np.ndarray:
     q = np.zeros(6)
     s = np.asarray(state, dtype=float).ravel()
@@ -189,24 +194,41 @@ def _as_state(state) -> np.ndarray:
     return q
 
 
-def _starts(spec, planes, beta0, warm):
-    """Per-side start tilts and cavitated sets from ``beta0`` or a :class:`WarmStart`."""
-    nd = spec.direct.n_pads
-    if warm is None:
-        if beta0 is None:
-            return None, None
-        beta0 = np.asarray(beta0, float).ravel()
-        return (beta0[:nd], beta0[nd:]), None
-    if beta0 is not None:
-        raise ValueError("give either beta0 or warm, not both")
-    m, q_ = side_grid(spec, spec.direct).shape
-    if warm.cavitated.shape != (spec.n_pads, m, q_):
-        raise ValueError(
-            f"warm start for {warm.cavitated.shape} pad grids, this bearing has "
-            f"{(spec.n_pads, m, q_)}"
-        )
-    beta = warm.predicted_tilts(_stacked(planes))
-    return (beta[:nd], beta[nd:]), (warm.cavitated[:nd], warm.cavitated[nd:])
+@lru_cache(maxsize=16)
+def _layout(spec: ThrustBearingSpec) -> dict:
+    """What :func:`evaluate` needs of the spec whatever the state (issue 10: rebuilt per
+    call it cost ~1/10 of a warm evaluation): the side grids, pads per side, per-pad side
+    sign and pivot trig (direct then reverse, for :func:`_state_planes`), the per-pad side
+    names and indices. Read-only arrays."""
+    sides = spec.sides
+    trig = [film._pivot_trig(sd) for sd in sides]
+    out = dict(
+        sign=np.concatenate([np.full(sd.n_pads, float(sd.sign)) for sd in sides]),
+        cos=np.concatenate([t[0] for t in trig]),
+        sin=np.concatenate([t[1] for t in trig]),
+        pad_index=np.concatenate([np.arange(sd.n_pads) for sd in sides]),
+    )
+    for v in out.values():
+        v.setflags(write=False)
+    out["grids"] = tuple(side_grid(spec, sd) for sd in sides)
+    out["counts"] = tuple(sd.n_pads for sd in sides)
+    out["pad_side"] = tuple(sd.side for sd in sides for _ in range(sd.n_pads))
+    return out
+
+
+def _state_planes(spec, lay, q) -> np.ndarray:
+    """(n_pads, 6) film planes at one state, direct then reverse: the operations of
+    :func:`solver.thrust.film.pad_planes` with the side sign per pad (same values)."""
+    s, c, sn = lay["sign"], lay["cos"], lay["sin"]
+    y, th, ps, yd, thd, psd = q.tolist()
+    out = np.empty((s.size, 6))
+    out[:, 0] = 0.5 * spec.clearance_m + s * y + 0.0 * c
+    out[:, 1] = s * (ps * c - th * sn)
+    out[:, 2] = s * (-ps * sn - th * c)
+    out[:, 3] = s * yd + 0.0 * c
+    out[:, 4] = s * (psd * c - thd * sn)
+    out[:, 5] = s * (-psd * sn - thd * c)
+    return out
 
 
 @single_threaded
@@ -231,22 +253,48 @@ def evaluate(
         previous state; default the similarity tilt.
     warm : optional :class:`WarmStart` of a previous state (``result.warm``): start tilts
         predicted to first order and the previous cavitated sets (not with ``beta0``).
-    """
+
+    All pads go to :func:`solver.thrust.pad._solve_flat` as one set of arrays (no per-side
+    split and re-concatenation; issue 10)."""
     q = _as_state(state)
-    sides = spec.sides
-    planes = _planes(spec, q[None, :])
-    betas, actives = _starts(spec, planes[0], beta0, warm)
-    solved = _solve_sides(  # the tilt predictor costs a right-hand side: only on trajectories
-        spec, q[None, :], speed_rad_s, betas=betas, actives=actives, fields=fields,
-        gradient=warm is not None, planes=planes,
+    lay = _layout(spec)
+    grids, counts = lay["grids"], lay["counts"]
+    P = spec.n_pads
+    m, q_ = grids[0].shape
+    planes = _state_planes(spec, lay, q)
+    if warm is not None:
+        if beta0 is not None:
+            raise ValueError("give either beta0 or warm, not both")
+        if warm.cavitated.shape != (P, m, q_):
+            raise ValueError(
+                f"warm start for {warm.cavitated.shape} pad grids, this bearing has {(P, m, q_)}"
+            )
+        betas = warm.predicted_tilts(planes)
+        act = warm.cavitated.copy()
+    else:
+        betas = [None] * len(grids)
+        if beta0 is not None:
+            b = np.asarray(beta0, float).ravel()
+            betas = [b[: counts[0]], b[counts[0] :]]
+        act = np.zeros((P, m, q_), bool)
+    r = pad._solve_flat(  # the tilt predictor costs a right-hand side: only on trajectories
+        grids, counts, planes, speed_rad_s, spec.oil.viscosity_along_arc, betas, np.zeros(P),
+        act, fields=fields, tilt_gradient=warm is not None,
     )  # fmt: skip
-    sols, side_fields = [], []
     tot = np.zeros(3)
-    for side, (sol, grid, shape) in zip(sides, solved, strict=True):
-        fy, mx, mz = _side_loads(side, sol, shape)
-        tot += [fy[0], mx[0], mz[0]]
-        sols.append(sol)
+    sides = spec.sides
+    slices = r["pack"]["sides"]
+    side_fields, mins, pad_min = [], [], r["min_film_m"]
+    w, s_xi, s_eta, c, sn = r["load_n"], r["s_xi"], r["s_eta"], lay["cos"], lay["sin"]
+    for side, grid, sl in zip(sides, grids, slices, strict=True):
+        tot += film.loads_from_trig(
+            float(side.sign), c[sl], sn[sl], w[sl], s_xi[sl], s_eta[sl]
+        )  # fmt: skip
         if fields:
+            h_min, pressure, film_nodes, cav = pad.node_fields(
+                grid, planes[sl], r["tilted"][sl], r["pressure"][sl], r["active"][sl]
+            )
+            mins.append(h_min)
             side_fields.append(
                 SideFields(
                     side=side.side,
@@ -255,24 +303,20 @@ def evaluate(
                     pivot_angles_rad=side.pivot_angles(),
                     pivot_fraction=side.pivot_fraction,
                     arc_rad=side.arc_rad,
-                    pressure_pa=sol.pressure,
-                    film_m=sol.film,
-                    cavitated=sol.cavitated,
+                    pressure_pa=pressure,
+                    film_m=film_nodes,
+                    cavitated=cav,
                 )
             )
-    cat = lambda name: np.concatenate([getattr(s_, name) for s_ in sols])  # noqa: E731
-    conv = cat("converged")
-    pad_min = cat("min_film_m")
-    piv = cat("pivot_film_m")
+    if fields:  # the minimum film over the node films
+        pad_min = np.concatenate(mins)
+    conv, piv, beta = r["converged"], r["pivot_film_m"], r["beta"]
     status, message, valid = _status(spec, conv, pad_min, piv)
     if not valid:
         tot[:] = np.nan
-    warm_out = WarmStart(
-        tilt_rad=cat("beta"),
-        cavitated=cat("active"),
-        planes=_stacked(planes[0]),
-        tilt_gradient=cat("tilt_gradient") if warm is not None else np.zeros((spec.n_pads, 6)),
-    )
+    gradient = r["tilt_gradient"] if warm is not None else np.zeros((P, 6))
+    warm_out = WarmStart._owned(beta.copy(), r["active"], planes, gradient)
+    solves = r["solves"]
     return BearingResult(
         state=q,
         speed_rad_s=float(speed_rad_s),
@@ -283,16 +327,16 @@ def evaluate(
         status=status,
         message=message,
         min_film_m=float(pad_min.min()),
-        pad_side=tuple(sd.side for sd in sides for _ in range(sd.n_pads)),
-        pad_index=np.concatenate([np.arange(sd.n_pads) for sd in sides]),
-        tilt_rad=cat("beta"),
-        load_n=cat("load_n"),
+        pad_side=lay["pad_side"],
+        pad_index=lay["pad_index"].copy(),
+        tilt_rad=beta,
+        load_n=r["load_n"],
         pad_min_film_m=pad_min,
         pivot_film_m=piv,
-        pivot_moment_nm=cat("s_eta"),
+        pivot_moment_nm=r["s_eta"],
         pad_converged=conv,
-        reynolds_solves=int(sum(s_.solves for s_ in sols)),
-        newton_iterations=int(sum(int(s_.iterations.sum()) for s_ in sols)),
+        reynolds_solves=solves,
+        newton_iterations=solves,  # one factorization per pad and sweep
         fields=tuple(side_fields) if fields else None,
         warm=warm_out,
     )
@@ -302,9 +346,9 @@ def _status(spec, conv, pad_min, piv) -> tuple[Status, str, bool]:
     """(status, message, forces_valid). A thin film takes precedence over a pad that did
     not converge (near contact a pad may have no equilibrium above the film floor), but
     forces are only valid when every pad converged."""
-    if not np.all(piv > 0):
+    if not (piv > 0).all():
         return Status.OUTSIDE_DOMAIN, "the collar reaches a pad's pivot line (no film)", False
-    valid = bool(np.all(conv))
+    valid = bool(conv.all())
     hmin = float(pad_min.min())
     if hmin <= spec.failure_film_m:
         msg = (

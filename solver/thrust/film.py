@@ -96,11 +96,17 @@ def collar_loads(side: PadSet, w: np.ndarray, s_xi: np.ndarray, s_eta: np.ndarra
     ``w`` = integral p dA, ``s_xi`` = integral p xi dA, ``s_eta`` = integral p eta dA per
     pad (N, N m, N m), shape (..., n_pads).
     """
-    s = float(side.sign)
     c, sn = _pivot_trig(side)
+    return loads_from_trig(float(side.sign), c, sn, w, s_xi, s_eta)
+
+
+def loads_from_trig(s: float, c, sn, w, s_xi, s_eta):
+    """:func:`collar_loads` with the side sign ``s`` and the pivot ``(cos, sin)`` given
+    (a caller holding the trig of several sides' pads in one array passes its slices)."""
+    add = np.add.reduce  # np.sum's reduction without its Python wrapper
     px = s_xi * c - s_eta * sn  # integral p x dA
     pz = s_xi * sn + s_eta * c  # integral p z dA
-    fy = s * np.sum(w, axis=-1)
-    mx = -s * np.sum(pz, axis=-1)
-    mz = s * np.sum(px, axis=-1)
+    fy = s * add(w, axis=-1)
+    mx = -s * add(pz, axis=-1)
+    mz = s * add(px, axis=-1)
     return fy, mx, mz

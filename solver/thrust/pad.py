@@ -113,24 +113,11 @@ def _arc_nodes(grids: tuple[rey.PadGrid, ...]) -> tuple[np.ndarray, ...]:
     return xi, eta, eta < 0, eta > 0, on_line, np.where(eta == 0, 1.0, eta), r_m
 
 
-def _tilt_bounds(grids, shape_of, h0, g_xi, g_eta):
-    """:func:`tilt_bounds` of pads of several shapes at once (``shape_of``: (P,) index)."""
-    xi_a, eta_a, neg, pos, on_line, eta_d, r_m = (a[shape_of] for a in _arc_nodes(grids))
-    e = (slice(None), None)
-    hc = h0[e] + g_xi[e] * xi_a + g_eta[e] * eta_a
-    h_piv = h0 + g_xi * r_m
-    room = hc - (H_FLOOR_FRACTION * np.abs(h_piv))[e]
-    hi = np.where(neg, room / -eta_d, np.inf).min(axis=1)
-    lo = np.where(pos, -room / eta_d, -np.inf).max(axis=1)
-    ok = np.where(on_line, room > 0, True).all(axis=1) & (lo < hi)
-    return lo, hi, h_piv, ok
-
-
 def tilt_bounds(grid: rey.PadGrid, h0, g_xi, g_eta):
     """Tilts (beta_lo, beta_hi) keeping every node film above the floor; and the pivot film
     (decided on the arc nodes, :func:`_arc_nodes`)."""
     h0, g_xi, g_eta = (np.asarray(a, float) for a in (h0, g_xi, g_eta))
-    return _tilt_bounds((grid,), np.zeros(h0.shape[0], np.int64), h0, g_xi, g_eta)
+    return _bounds(_pack((grid,), (h0.shape[0],)), h0, g_xi, g_eta)
 
 
 # ------------------------------------------------------------------------ geometry pack
@@ -581,6 +568,129 @@ def _start_tilts(grid, mu_of_frac, h_piv):
     return aligned_tilt_factor(grid, mu_of_frac) * h_piv / grid.r_outer_m
 
 
+@lru_cache(maxsize=64)
+def _pack(grids: tuple[rey.PadGrid, ...], counts: tuple[int, ...]) -> dict:
+    """What a call's pads of ``counts`` pads per shape share whatever their state (issue
+    10: rebuilt per call it was ~1/10 of a warm bearing evaluation): the shape index
+    (P,), the slices of the shapes, the arc nodes of :func:`_arc_nodes` per pad and the
+    tilt scale divisor ``r_m arc`` per pad. Read-only arrays."""
+    ns = len(grids)
+    ends = np.cumsum(counts)
+    shape_of = np.repeat(np.arange(ns, dtype=np.int64), counts)
+    xi_a, eta_a, neg, pos, on_line, eta_d, r_m = (a[shape_of] for a in _arc_nodes(grids))
+    r_arc = np.array([0.5 * (g.r_inner_m + g.r_outer_m) * g.arc_rad for g in grids])
+    out = dict(
+        shape_of=shape_of, xi_a=xi_a, eta_a=eta_a, neg=neg, pos=pos, on_line=on_line,
+        neg_eta_d=-eta_d, eta_d=eta_d, r_m=r_m, r_arc=r_arc[shape_of],
+    )  # fmt: skip
+    for a in out.values():
+        a.setflags(write=False)
+    out["sides"] = tuple(slice(int(e) - c, int(e)) for c, e in zip(counts, ends, strict=True))
+    return out
+
+
+def _bounds(pk, h0, g_xi, g_eta):
+    """:func:`tilt_bounds` of the pads of a :func:`_pack` (several shapes at once):
+    ``(beta_lo, beta_hi, pivot film, bracket not empty)`` per pad."""
+    e = (slice(None), None)
+    hc = h0[e] + g_xi[e] * pk["xi_a"] + g_eta[e] * pk["eta_a"]
+    h_piv = h0 + g_xi * pk["r_m"]
+    room = hc - (H_FLOOR_FRACTION * np.abs(h_piv))[e]
+    # reductions over the masked nodes (= over np.where(mask, x, +-inf / True))
+    hi = (room / pk["neg_eta_d"]).min(axis=1, where=pk["neg"], initial=np.inf)
+    lo = (-room / pk["eta_d"]).max(axis=1, where=pk["pos"], initial=-np.inf)
+    ok = (room > 0).all(axis=1, where=pk["on_line"]) & (lo < hi)
+    return lo, hi, h_piv, ok
+
+
+_OUT = threading.local()
+
+
+def _pressure_out(P: int, m: int, q: int) -> np.ndarray:
+    """A per-thread (P, m, q) buffer for the kernel's pressure output when the caller
+    keeps no fields (the kernel only writes it)."""
+    cache = _OUT.__dict__.setdefault("buffers", {})
+    if (P, m, q) not in cache:
+        cache[(P, m, q)] = np.empty((P, m, q))
+    return cache[(P, m, q)]
+
+
+def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
+                equilibrate=True, fields=False, tilt_gradient=False):  # fmt: skip
+    """Core of :func:`solve_pad_sets` on the pads of all shapes as one set of arrays:
+    ``planes`` (P, 6) C-contiguous, ``betas`` one (P,) array or a sequence per shape
+    (entries may be None: similarity start), ``bdot`` (P,), ``act`` (P, m, q) bool start
+    cavitated sets, written in place (the solution's sets). Returns a dict of (P,) arrays
+    (``beta``, ``load_n``, ``s_xi``, ``s_eta``, ``dm_dbeta``, ``pivot_film_m``,
+    ``converged``, ``iterations``, ``tilt_gradient``), ``active`` (= ``act``), ``tilted``,
+    ``pressure`` (the interior pressure, a reused buffer unless ``fields``), ``min_film_m``
+    (None with ``fields``: per shape from the node films), ``solves`` (factorizations)
+    and the ``pack``."""
+    geo = _geometry(grids, mu_of_frac)
+    m, q = grids[0].shape
+    pk = _pack(grids, counts)
+    shape_of = pk["shape_of"]
+    lo, hi, h_piv, ok = _bounds(pk, planes[:, 0], planes[:, 1], planes[:, 2])
+    if isinstance(betas, np.ndarray):
+        beta = betas if equilibrate else betas.copy()  # the kernel writes the tilts
+    else:
+        beta = []
+        for grid, P, sl, b in zip(grids, counts, pk["sides"], betas, strict=True):
+            b = _start_tilts(grid, mu_of_frac, h_piv[sl]) if b is None else b
+            beta.append(np.asarray(b, dtype=float).reshape(P))
+        beta = np.concatenate(beta)
+    scale = np.abs(h_piv) / pk["r_arc"]
+    if equilibrate:
+        # np.clip(beta, lo', hi') is minimum(maximum(beta, lo'), hi')
+        beta = np.minimum(np.maximum(beta, np.where(ok, lo, beta)), np.where(ok, hi, beta))
+        inside = ok & (beta > lo) & (beta < hi)
+        beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
+    else:
+        ok = ok & (beta > lo) & (beta < hi)
+    Pt = beta.size
+    p_out = np.zeros((Pt, m, q)) if fields else _pressure_out(Pt, m, q)
+    load, s_xi, s_eta, dmdb = (np.zeros(Pt) for _ in range(4))
+    conv = np.zeros(Pt, bool)
+    iters = np.zeros(Pt, np.int64)
+    gradient = np.zeros((Pt, 6))
+    kernel = _newton_kernel if _jit.use_compiled(Pt) else _pad_numpy.newton
+    solves, spd = kernel(
+        geo, shape_of, planes, bdot, float(omega), bool(equilibrate), beta, lo, hi, scale, ok,
+        act, p_out, load, s_xi, s_eta, dmdb, conv, iters, gradient,
+        bool(tilt_gradient and equilibrate), NEWTON_MAX_ITER, BETA_TOL, FREEZE_TOL,
+        UNLOADED_LOAD, rey.LCP_TOL, _workspace(m, q),
+    )  # fmt: skip
+    if not spd:
+        raise np.linalg.LinAlgError("pad matrix not positive definite")
+    solves = int(solves)
+    assert solves == iters.sum()
+    tilted = planes[:, 2] + beta
+    h_min = None
+    if not fields:  # minimum film on the arc nodes, all shapes at once
+        e = (slice(None), None)
+        h_min = (planes[:, 0][e] + planes[:, 1][e] * pk["xi_a"] + tilted[e] * pk["eta_a"]).min(
+            axis=1
+        )
+    return dict(
+        beta=beta, load_n=load, s_xi=s_xi, s_eta=s_eta, dm_dbeta=dmdb, pivot_film_m=h_piv,
+        converged=conv & ok, iterations=iters, active=act, tilt_gradient=gradient,
+        tilted=tilted, pressure=p_out, min_film_m=h_min, pack=pk, solves=solves,
+    )  # fmt: skip
+
+
+def node_fields(grid: rey.PadGrid, planes, tilted, pressure, active):
+    """``(min film, node pressure, node film, node cavitated)`` of pads of one shape from
+    their planes (P, 6), tilted tangential slopes ``g_eta + beta`` (P,), interior pressure
+    and cavitated sets (P, m, q)."""
+    film_nodes = rey.plane(planes[:, 0], planes[:, 1], tilted, grid.xi, grid.eta)
+    return (
+        film_nodes.reshape(planes.shape[0], -1).min(axis=1),
+        _full(grid, np.maximum(pressure, 0.0)),
+        film_nodes,
+        _full(grid, active, False),
+    )
+
+
 def solve_pad_sets(
     grids,
     planes_list,
@@ -605,23 +715,16 @@ def solve_pad_sets(
     betas = [None] * ns if betas is None else list(betas)
     betadots = [None] * ns if betadots is None else list(betadots)
     actives = [None] * ns if actives is None else list(actives)
-    geo = _geometry(grids, mu_of_frac)
     m, q = grids[0].shape
     # the pads of all shapes in one set of arrays (P,): per-pad work is vectorized across
     # the shapes (issue 10: the Python around the kernel was ~1/4 of a warm evaluation)
     planes = np.concatenate([np.stack([np.asarray(a, dtype=float) for a in pl], axis=1)
                              for pl in planes_list])  # fmt: skip
-    counts = [len(pl[0]) for pl in planes_list]
+    counts = tuple(len(pl[0]) for pl in planes_list)
     if len(counts) != ns:
         raise ValueError(f"{ns} pad shapes but {len(counts)} sets of film planes")
-    ends = np.cumsum(counts)
-    sides = [slice(e - c, e) for c, e in zip(counts, ends, strict=True)]
-    shape_of = np.repeat(np.arange(ns, dtype=np.int64), counts)
-    lo, hi, h_piv, ok = _tilt_bounds(grids, shape_of, planes[:, 0], planes[:, 1], planes[:, 2])
-    beta, bdot, act = [], [], []
-    for g, (grid, P, sl) in enumerate(zip(grids, counts, sides, strict=True)):
-        b = _start_tilts(grid, mu_of_frac, h_piv[sl]) if betas[g] is None else betas[g]
-        beta.append(np.asarray(b, dtype=float).reshape(P))
+    bdot, act = [], []
+    for g, P in enumerate(counts):
         bdot.append(
             np.zeros(P) if betadots[g] is None else np.asarray(betadots[g], float).reshape(P)
         )
@@ -629,62 +732,32 @@ def solve_pad_sets(
         if a.shape != (P, m, q):
             raise ValueError(f"start cavitated sets must have shape {(P, m, q)}, got {a.shape}")
         act.append(a)
-    beta, bdot, act = np.concatenate(beta), np.concatenate(bdot), np.concatenate(act)
-    r_arc = np.array([0.5 * (g.r_inner_m + g.r_outer_m) * g.arc_rad for g in grids])
-    scale = np.abs(h_piv) / r_arc[shape_of]
-    if equilibrate:
-        beta = np.clip(beta, np.where(ok, lo, beta), np.where(ok, hi, beta))
-        inside = ok & (beta > lo) & (beta < hi)
-        beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
-    else:
-        ok = ok & (beta > lo) & (beta < hi)
-    Pt = beta.size
-    p_out = np.zeros((Pt, m, q))
-    load, s_xi, s_eta, dmdb = (np.zeros(Pt) for _ in range(4))
-    conv = np.zeros(Pt, bool)
-    iters = np.zeros(Pt, np.int64)
-    gradient = np.zeros((Pt, 6))
-    kernel = _newton_kernel if _jit.use_compiled(Pt) else _pad_numpy.newton
-    solves, spd = kernel(
-        geo, shape_of, planes, bdot, float(omega), bool(equilibrate), beta, lo, hi, scale, ok,
-        act, p_out, load, s_xi, s_eta, dmdb, conv, iters, gradient,
-        bool(tilt_gradient and equilibrate), NEWTON_MAX_ITER, BETA_TOL, FREEZE_TOL,
-        UNLOADED_LOAD, rey.LCP_TOL, _workspace(m, q),
+    r = _solve_flat(
+        grids, counts, planes, omega, mu_of_frac, betas, np.concatenate(bdot),
+        np.concatenate(act), equilibrate=equilibrate, fields=fields, tilt_gradient=tilt_gradient,
     )  # fmt: skip
-    if not spd:
-        raise np.linalg.LinAlgError("pad matrix not positive definite")
-    assert solves == iters.sum()
-    tilted = planes[:, 2] + beta
-    if not fields:  # minimum film on the arc nodes, all shapes at once
-        xi_a, eta_a = (a[shape_of] for a in _arc_nodes(grids)[:2])
-        e = (slice(None), None)
-        h_min = (planes[:, 0][e] + planes[:, 1][e] * xi_a + tilted[e] * eta_a).min(axis=1)
     out = []
-    for grid, P, sl in zip(grids, counts, sides, strict=True):
+    for grid, sl in zip(grids, r["pack"]["sides"], strict=True):
         sol = dict(
-            beta=beta[sl],
-            load_n=load[sl],
-            s_xi=s_xi[sl],
-            s_eta=s_eta[sl],
-            dm_dbeta=dmdb[sl],
-            pivot_film_m=h_piv[sl],
-            converged=conv[sl] & ok[sl],
-            iterations=iters[sl],
-            solves=int(iters[sl].sum()),  # one factorization per pad and sweep
-            active=act[sl],
-            tilt_gradient=gradient[sl] if tilt_gradient else None,
+            beta=r["beta"][sl],
+            load_n=r["load_n"][sl],
+            s_xi=r["s_xi"][sl],
+            s_eta=r["s_eta"][sl],
+            dm_dbeta=r["dm_dbeta"][sl],
+            pivot_film_m=r["pivot_film_m"][sl],
+            converged=r["converged"][sl],
+            iterations=r["iterations"][sl],
+            solves=int(r["iterations"][sl].sum()),  # one factorization per pad and sweep
+            active=r["active"][sl],
+            tilt_gradient=r["tilt_gradient"][sl] if tilt_gradient else None,
         )
         if fields:
-            pl = planes[sl]
-            film_nodes = rey.plane(pl[:, 0], pl[:, 1], tilted[sl], grid.xi, grid.eta)
-            sol.update(
-                min_film_m=film_nodes.reshape(P, -1).min(axis=1),
-                pressure=_full(grid, np.maximum(p_out[sl], 0.0)),
-                film=film_nodes,
-                cavitated=_full(grid, act[sl], False),
+            h_min, pressure, film_nodes, cav = node_fields(
+                grid, planes[sl], r["tilted"][sl], r["pressure"][sl], r["active"][sl]
             )
+            sol.update(min_film_m=h_min, pressure=pressure, film=film_nodes, cavitated=cav)
         else:
-            sol.update(min_film_m=h_min[sl])
+            sol.update(min_film_m=r["min_film_m"][sl])
         out.append(PadSolution(**sol))
     return out
 
