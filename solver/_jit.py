@@ -200,6 +200,87 @@ def use_compiled(n_pads: int) -> bool:
     return True
 
 
+class KernelSwitch:
+    """The compiled-or-numpy choice of one compiled kernel outside the pad kernels (the
+    similarity and interpolator force models), one mechanism for both.
+
+    ``flag`` (:meth:`set`): ``True`` the compiled kernel (compiled, or loaded from numba's
+    on-disk cache, at the next call if it is not ready: blocking); ``False`` numpy only;
+    ``None`` (the default) as this module's :func:`mode`: ``compiled`` as True, ``numpy`` as
+    False, ``auto`` the kernel once it is loaded or the cache is warm (its stamp covers the
+    kernel's source) and, until then, numpy for calls of at most :data:`NUMPY_MAX_PADS`
+    units (pads or states) while :func:`warm_in_background`'s process fills the cache, or a
+    daemon thread runs :meth:`precompile` where no process can start; larger calls wait
+    for the kernel. ``ready`` and ``warm`` are the kernel module's "loaded in this
+    process" test and its compile-or-load call."""
+
+    def __init__(self, name: str, ready, warm) -> None:
+        self.name = name
+        self.flag: bool | None = None
+        self.ready = ready  # () -> bool: loaded in this process (calls cost no compilation)
+        self._warm = warm
+        self.warming: list[threading.Thread] = []  # the background compile, at most once
+        self.errors: list[BaseException] = []
+        if hasattr(os, "register_at_fork"):
+            os.register_at_fork(before=self._join)
+
+    def set(self, flag: bool | None) -> None:
+        if flag not in (True, False, None):
+            raise ValueError(f"use_compiled: flag must be True, False or None, got {flag!r}")
+        self.flag = flag
+
+    def precompile(self) -> float:
+        """Compile the kernel, or load it from numba's cache, in this thread; the seconds it
+        took (≈ 0 when it was ready)."""
+        t0 = time.perf_counter()
+        self._warm()
+        return time.perf_counter() - t0
+
+    def _background(self) -> None:
+        try:
+            self.precompile()
+        except Exception as exc:  # kept: small calls stay on numpy, batches compile and raise
+            self.errors.append(exc)
+
+    def _join(self) -> None:
+        """Before a fork: let a running background compile finish (a child forked while the
+        thread holds numba's compiler lock would wait for it forever)."""
+        for th in self.warming:
+            th.join()
+
+    def _start(self) -> None:
+        if self.warming or self.errors:
+            return
+        th = threading.Thread(target=self._background, name=f"{self.name}-precompile",
+                              daemon=True)  # fmt: skip
+        self.warming.append(th)
+        th.start()
+
+    def now(self, n_units: int) -> bool:
+        """The path of a call on ``n_units`` pads or states: True for the compiled kernel."""
+        if self.flag is not None:
+            return self.flag
+        if self.ready():
+            return True
+        m = mode()
+        if m == "numpy":
+            return False
+        if m == "compiled" or n_units > NUMPY_MAX_PADS or self.errors:
+            return True  # compile, or load from the cache, now
+        # auto: a warm cache loads in a fraction of a second; else numpy while the
+        # background precompile process fills it, or a thread where none can be started
+        if self.warming:  # the thread runs (ready() once it is done)
+            return False
+        if cache_warm():
+            return True
+        child = _state.get("child")
+        if child is not None:  # running: numpy; ended without a warm cache: compile here
+            return child.poll() is not None
+        if not warm_in_background():
+            self._start()
+        return False
+
+
 def warm_in_background() -> bool:
     """Start the background precompile unless the kernels are ready, and then switch this
     process to ``auto`` (numpy until the compiled kernels are ready; an explicit

@@ -367,51 +367,6 @@ def test_compiled_kernel_equals_the_numpy_path(spec, model, mode):
     np.testing.assert_allclose(cj.min_film_m[ok], pj.min_film_m[ok], rtol=1e-13)
 
 
-def test_the_path_follows_the_jit_mode_and_small_calls_never_wait(monkeypatch):
-    """``use_compiled(None)``: solver._jit's mode decides; in ``auto`` with the kernel not
-    loaded and the cache cold, a small call runs on numpy while the background precompile
-    runs, a large batch waits for the kernel, and a warm cache loads it; an explicit flag
-    wins (the mechanism of the similarity model)."""
-    from solver import _jit
-    from solver.forces import interpolator as interp
-
-    class Child:
-        code = None
-
-        def poll(self):
-            return self.code
-
-    child = Child()
-    started = []
-    monkeypatch.setattr(interp, "_MODE", None)
-    monkeypatch.setattr(interp, "compiled_ready", lambda: False)
-    monkeypatch.setattr(_jit, "_state", dict(_jit._state, child=None))
-    monkeypatch.setattr(_jit, "cache_warm", lambda: False)
-
-    def start():
-        started.append(1)
-        _jit._state["child"] = child
-        return True
-
-    monkeypatch.setattr(_jit, "warm_in_background", start)
-    big = _jit.NUMPY_MAX_PADS + 1
-    for mode, one, batch in (("numpy", False, False), ("compiled", True, True),
-                             ("auto", False, True)):  # fmt: skip
-        monkeypatch.setattr(_jit, "mode", lambda mode=mode: mode)
-        assert interp._compiled_now(1) is one and interp._compiled_now(big) is batch, mode
-    assert started == [1] and interp._compiled_now(1) is False  # started once, still running
-    child.code = 1  # it ended without a warm cache: compile here
-    assert interp._compiled_now(1) is True
-    monkeypatch.setattr(_jit, "cache_warm", lambda: True)
-    _jit._state["child"] = None
-    assert interp._compiled_now(1) is True  # warm: load now
-    monkeypatch.setattr(interp, "_MODE", False)
-    assert interp._compiled_now(big) is False
-    with pytest.raises(ValueError, match="True, False or None"):
-        interp.use_compiled("yes")
-
-
-# ---------------------------------------------------------------------------- build
 def test_tiny_build_is_the_reynolds_solver_at_its_nodes(spec, tmp_path, capsys):
     """The documented command, in-process on a tiny grid (one worker: no cluster)."""
     from solver.doe.dataset import file_sha256

@@ -159,3 +159,55 @@ def test_background_precompile_fills_a_cold_cache_while_numpy_answers(tmp_path):
     ref = evaluate(load_thrust_bearing(default_model_path()), [2e-5, -6e-5, 3e-5, -0.05, 0.02,
                                                                 0.0], OMEGA)  # fmt: skip
     assert np.isclose(r["compiled_fy"], ref.fy_n, rtol=1e-9)
+
+
+@pytest.mark.parametrize("module, small", [("similarity", 29), ("interpolator", 1)])
+def test_kernel_switch_follows_the_jit_mode_and_small_calls_never_wait(monkeypatch, module,
+                                                                       small):  # fmt: skip
+    """:class:`solver._jit.KernelSwitch` of each force model with a compiled kernel:
+    ``use_compiled(None)`` follows the mode; in ``auto`` with the kernel not loaded and the
+    cache cold, a small call (one state: 29 pads / 1 state) runs on numpy while the
+    background precompile runs (started once), a large batch waits for the kernel, a
+    precompile that ended without a warm cache compiles here, a warm cache loads it; an
+    explicit flag wins and a bad one is named."""
+    import importlib
+
+    mod = importlib.import_module(f"solver.forces.{module}")
+    sw = mod._SWITCH
+
+    class Child:
+        code = None
+
+        def poll(self):
+            return self.code
+
+    child = Child()
+    started = []
+    monkeypatch.setattr(sw, "flag", None)
+    monkeypatch.setattr(sw, "ready", lambda: False)
+    monkeypatch.setattr(sw, "warming", [])
+    monkeypatch.setattr(sw, "errors", [])
+    monkeypatch.setattr(_jit, "_state", dict(_jit._state, child=None))
+    monkeypatch.setattr(_jit, "cache_warm", lambda: False)
+
+    def start():
+        started.append(1)
+        _jit._state["child"] = child
+        return True
+
+    monkeypatch.setattr(_jit, "warm_in_background", start)
+    big = _jit.NUMPY_MAX_PADS + 1
+    for mode, one, batch in (("numpy", False, False), ("compiled", True, True),
+                             ("auto", False, True)):  # fmt: skip
+        monkeypatch.setattr(_jit, "mode", lambda mode=mode: mode)
+        assert mod._compiled_now(small) is one and mod._compiled_now(big) is batch, mode
+    assert started == [1] and mod._compiled_now(small) is False  # started once, still running
+    child.code = 1  # it ended without a warm cache: compile here
+    assert mod._compiled_now(small) is True
+    monkeypatch.setattr(_jit, "cache_warm", lambda: True)
+    _jit._state["child"] = None
+    assert mod._compiled_now(small) is True  # warm: load now
+    mod.use_compiled(False)
+    assert mod._compiled_now(big) is False
+    with pytest.raises(ValueError, match="True, False or None"):
+        mod.use_compiled("yes")

@@ -38,7 +38,7 @@ def shipped(spec):
 @pytest.fixture(params=["compiled", "numpy"])
 def path(request):
     """Run a test on each evaluation path (``sim.use_compiled``); the mode is restored."""
-    previous = sim._MODE
+    previous = sim._SWITCH.flag
     sim.use_compiled(request.param == "compiled")
     yield request.param
     sim.use_compiled(previous)
@@ -318,7 +318,7 @@ def test_compiled_kernel_gives_the_numpy_paths_answers(spec, shipped, n):
     ``n = 1``: 16 states one call each, static and moving."""
     q = _mixed_states(spec, 400, 21)  # static: rows 0 to 99
     q = {1: q[92:108], 40: np.vstack([q[80:117], q[-3:]]), 400: q}[n]
-    previous = sim._MODE
+    previous = sim._SWITCH.flag
     try:
         for speed in (OMEGA, 200 * math.pi / 30):  # at 200 rpm fast states leave the tables
             out = {}
@@ -349,46 +349,6 @@ def test_use_compiled_takes_only_true_false_or_none():
     with pytest.raises(ValueError, match="True, False or None"):
         sim.use_compiled("yes")
     assert sim.precompile() >= 0.0 and sim.compiled_ready()
-
-
-def test_the_path_follows_the_jit_mode_and_small_calls_never_wait(monkeypatch):
-    """``use_compiled(None)``: solver._jit's mode decides; in ``auto`` with the kernel not
-    loaded and the cache cold, one state (29 pads) runs on numpy while the background
-    precompile runs, a batch waits for the kernel, and a warm cache loads it; an explicit
-    flag wins."""
-    from solver import _jit
-
-    class Child:
-        code = None
-
-        def poll(self):
-            return self.code
-
-    child = Child()
-    started = []
-    monkeypatch.setattr(sim, "_MODE", None)
-    monkeypatch.setattr(sim, "compiled_ready", lambda: False)
-    monkeypatch.setattr(_jit, "_state", dict(_jit._state, child=None))
-    monkeypatch.setattr(_jit, "cache_warm", lambda: False)
-
-    def start():
-        started.append(1)
-        _jit._state["child"] = child
-        return True
-
-    monkeypatch.setattr(_jit, "warm_in_background", start)
-    for mode, one, batch in (("numpy", False, False), ("compiled", True, True),
-                             ("auto", False, True)):  # fmt: skip
-        monkeypatch.setattr(_jit, "mode", lambda mode=mode: mode)
-        assert sim._compiled_now(29) is one and sim._compiled_now(29 * 100) is batch, mode
-    assert started == [1] and sim._compiled_now(29) is False  # started once, still running
-    child.code = 1  # it ended without a warm cache: compile here
-    assert sim._compiled_now(29) is True
-    monkeypatch.setattr(_jit, "cache_warm", lambda: True)
-    _jit._state["child"] = None
-    assert sim._compiled_now(29) is True  # warm: load now
-    monkeypatch.setattr(sim, "_MODE", False)
-    assert sim._compiled_now(29 * 100) is False
 
 
 def test_cell_buckets_find_the_last_node_below_every_float32(shipped):

@@ -46,10 +46,7 @@ and ``similarity.json`` (the same metadata, for reading).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import threading
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -58,6 +55,7 @@ from typing import Any
 
 import numpy as np
 
+from solver import _jit
 from solver.collar import as_states
 from solver.forces import _similarity_kernel as _kernel
 from solver.forces._similarity_build import (
@@ -89,9 +87,9 @@ from solver.thrust import film
 from solver.thrust.pad import H_FLOOR_FRACTION
 
 # ------------------------------------------------------------------ compiled or numpy path
-_MODE: bool | None = None  # None: follow solver._jit's mode
-_WARMING: list[threading.Thread] = []  # the background compile, started at most once
-_WARM_ERROR: list[BaseException] = []
+_SWITCH = _jit.KernelSwitch(
+    "similarity", lambda: bool(_kernel.evaluate_states.signatures), _kernel.warm
+)  # the path choice (solver._jit)
 
 
 def use_compiled(flag: bool | None = True) -> None:
@@ -108,78 +106,23 @@ def use_compiled(flag: bool | None = True) -> None:
       states) while ``_jit.warm_in_background``'s process (which runs :func:`precompile`)
       fills the cache, or a thread runs :func:`precompile` where no process can start;
       larger batches wait for the kernel."""
-    global _MODE
-    if flag not in (True, False, None):
-        raise ValueError(f"use_compiled: flag must be True, False or None, got {flag!r}")
-    _MODE = flag
+    _SWITCH.set(flag)
 
 
 def compiled_ready() -> bool:
     """Whether the compiled kernel is loaded in this process (calls cost no compilation)."""
-    return bool(_kernel.evaluate_states.signatures)
+    return _SWITCH.ready()
 
 
 def precompile() -> float:
     """Compile the kernel, or load it from numba's cache, in this thread; the seconds it
     took (≈ 0 when it was ready)."""
-    t0 = time.perf_counter()
-    _kernel.warm()
-    return time.perf_counter() - t0
-
-
-def _background_precompile() -> None:
-    try:
-        precompile()
-    except Exception as exc:  # kept: small calls stay on numpy, batches compile and raise
-        _WARM_ERROR.append(exc)
-
-
-def _join_precompile() -> None:
-    """Before a fork: let a running background compile finish (a child forked while the
-    thread holds numba's compiler lock would wait for it forever)."""
-    for th in _WARMING:
-        th.join()
-
-
-def _start_precompile() -> None:
-    """Start :func:`precompile` in a daemon thread, once per process."""
-    if _WARMING or _WARM_ERROR:
-        return
-    th = threading.Thread(target=_background_precompile, name="similarity-precompile",
-                          daemon=True)  # fmt: skip
-    _WARMING.append(th)
-    th.start()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(before=_join_precompile)
+    return _SWITCH.precompile()
 
 
 def _compiled_now(n_pads: int) -> bool:
-    """The path of an evaluation on ``n_pads`` pads (see :func:`use_compiled`)."""
-    if _MODE is not None:
-        return _MODE
-    if compiled_ready():
-        return True
-    from solver import _jit
-
-    mode = _jit.mode()
-    if mode == "numpy":
-        return False
-    if mode == "compiled" or n_pads > _jit.NUMPY_MAX_PADS or _WARM_ERROR:
-        return True  # compile, or load from the cache, now
-    # auto: a warm cache (its stamp covers this kernel) loads in ~0.3 s; else numpy while
-    # the background precompile process fills it, or a thread where none can be started
-    if _WARMING:  # the thread runs (compiled_ready() once it is done)
-        return False
-    if _jit.cache_warm():
-        return True
-    child = _jit._state.get("child")
-    if child is not None:  # running: numpy; ended without a warm cache: compile here
-        return child.poll() is not None
-    if not _jit.warm_in_background():
-        _start_precompile()
-    return False
+    """The path of an evaluation of ``n_pads`` (see :func:`use_compiled`)."""
+    return _SWITCH.now(n_pads)
 
 
 _NO_JACOBIAN = np.empty((0, 3, 6))  # the kernel's Jacobian output when none is asked for
