@@ -429,6 +429,22 @@ N_PARAMS = 27
 
 
 @_jit
+def _cell_of(a, phi, alpha, fa, n_a, rho, n_s, fal, n_al):
+    """The cell of a barrel grid (``n_a`` × ``n_s`` × ``n_al`` nodes; ``fa``, ``fal`` the
+    node spacings' inverses along |y| and α, ``rho`` the tilt radius at |y|) holding the
+    point (|y| = a, φ, α) and its local coordinates (:func:`locate`): ``(ia, ta, is_, ts,
+    ial, tal, s, us)`` with ``s = φ/ρ`` and ``us = s (n_s − 1)``."""
+    ua = a * fa
+    ia = min(max(int(ua), 0), n_a - 2)
+    s = phi / rho
+    us = s * (n_s - 1)
+    is_ = min(max(int(us), 0), n_s - 2)
+    ual = (alpha * fal) % n_al
+    ial = min(int(ual), n_al - 1)
+    return ia, ua - ia, is_, us - is_, ial, ual - ial, s, us
+
+
+@_jit
 def _rate_sums(rdata, shape, cell, loc, us, k, nw, hu, hd, tu, thd, psd, Hb, dHb, Q1, R):
     """The rate part's numerator ``ΔF_i − C_t (θ̇, ψ̇)`` (before the weight) in the rate-grid
     cell ``cell`` = (block, i_a, i_s, i_α) at local coordinates ``loc`` = (t_a, t_s, t_α),
@@ -598,16 +614,8 @@ def evaluate_states(q, order, cells, rdata, dcoef, params, mode, want_jacobian, 
         # ---- static part: the cell and its local coordinates (kernel.locate)
         pos = y >= 0.0
         sign = 1.0 if pos else -1.0
-        ua = a * fa
-        ia = min(max(int(ua), 0), n_a - 2)
-        ta = ua - ia
-        s = phi / rho
-        us = s * (n_s - 1)
-        is_ = min(max(int(us), 0), n_s - 2)
-        ts = us - is_
-        ual = (np.arctan2(ps, th) * fal) % n_al
-        ial = min(int(ual), n_al - 1)
-        tal = ual - ial
+        alpha = np.arctan2(ps, th)
+        ia, ta, is_, ts, ial, tal, s, us = _cell_of(a, phi, alpha, fa, n_a, rho, n_s, fal, n_al)
         cell = (((n_a - 1 if pos else 0) + ia) * (n_s - 1) + is_) * n_al + ial
         for P, Dp, t in ((P0, D0, ta), (P1, D1, ts), (P2, D2, tal)):
             P[0] = 1.0
@@ -693,16 +701,8 @@ def evaluate_states(q, order, cells, rdata, dcoef, params, mode, want_jacobian, 
         elif mode == MODE_STATE:
             rroom = rhc - a - rhg
             rrho = rtf * rroom / rR
-            ua = a * rfa
-            ia = min(max(int(ua), 0), rn_a - 2)
-            ta = ua - ia
-            rs = phi / rrho
-            us = rs * (rn_s - 1)
-            is_ = min(max(int(us), 0), rn_s - 2)
-            ts = us - is_
-            ual = (np.arctan2(ps, th) * rfal) % rn_al
-            ial = min(int(ual), rn_al - 1)
-            tal = ual - ial
+            ia, ta, is_, ts, ial, tal, rs, us = _cell_of(a, phi, alpha, rfa, rn_a, rrho, rn_s,
+                                                          rfal, rn_al)  # fmt: skip
             v0 = kom * (rhc - a)
             U = np.arcsinh(rvmax / v0)
             u = np.arcsinh(yd / v0) / U

@@ -161,20 +161,11 @@ def use_compiled(flag: bool | None = True) -> None:
     _SWITCH.set(flag)
 
 
-def compiled_ready() -> bool:
-    """Whether the compiled kernel is loaded in this process (calls cost no compilation)."""
-    return _SWITCH.ready()
-
-
-def precompile() -> float:
-    """Compile the kernel, or load it from numba's cache, in this thread; the seconds it
-    took (≈ 0 when it was ready)."""
-    return _SWITCH.precompile()
-
-
-def _compiled_now(n_states: int) -> bool:
-    """The path of an evaluation of ``n_states`` (see :func:`use_compiled`)."""
-    return _SWITCH.now(n_states)
+# the switch's calls (solver._jit.KernelSwitch): kernel loaded here; compile or load now;
+# the path of a call
+compiled_ready = _SWITCH.ready
+precompile = _SWITCH.precompile
+_compiled_now = _SWITCH.now
 
 
 class InterpolatorError(ValueError):
