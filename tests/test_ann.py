@@ -67,7 +67,7 @@ def _feature_box(d):
 
 
 def random_model(transform="asinh", hidden=(7, 5), speed_input=False, seeds=(0, 1, 2),
-                 film_bias=3.0, rate_hidden=None) -> AnnForceModel:  # fmt: skip
+                 film_bias=3.0, rate_hidden=None, saturation=0.0) -> AnnForceModel:  # fmt: skip
     d = 7 if speed_input else 6
     f_lo, f_hi = _feature_box(d)
     stages = []
@@ -82,7 +82,8 @@ def random_model(transform="asinh", hidden=(7, 5), speed_input=False, seeds=(0, 
         else:
             g_hi = np.array([0.5, 1.0, 1.0, 0.2])
             g_lo = -g_hi
-        stages.append(Stage(net, f_lo[cols], f_hi[cols], g_lo, g_hi, f_hi[list(gate)]))
+        k_sat = np.full(len(gate), saturation if k == 2 else 0.0)
+        stages.append(Stage(net, f_lo[cols], f_hi[cols], g_lo, g_hi, f_hi[list(gate)], k_sat))
     x_lo, x_hi = -BOX, BOX.copy()
     if speed_input:
         x_lo, x_hi = np.append(x_lo, 0.8 * SPEED), np.append(x_hi, 1.1 * SPEED)
@@ -194,8 +195,28 @@ def test_rate_and_tilt_parts_vanish_at_their_reference_points():
     assert np.abs(b.evaluate(moving, SPEED).forces - a.evaluate(moving, SPEED).forces).min() > 0
 
 
-def test_fused_single_state_net_equals_the_per_net_path(monkeypatch):
-    m = random_model()
+def test_saturating_rate_gates_keep_the_damping_at_rest_and_change_the_motion():
+    # z = asinh(k u)/k: slope 1 at rest (the damping at rest of the same nets is that of
+    # the linear gates), z ≈ u − k²u³/6 near rest, and the closed form at u = 1
+    z, dz = ann.gate_multipliers(np.array([0.0, 1e-4, 1.0, -1.0]), np.array([6.0] * 4))
+    np.testing.assert_allclose(z, [0.0, 1e-4 - 36e-12 / 6, math.asinh(6) / 6,
+                                   -math.asinh(6) / 6], rtol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(dz, [1.0, 1 / math.sqrt(1 + 36e-8), 1 / math.sqrt(37),
+                                    1 / math.sqrt(37)], rtol=1e-12)  # fmt: skip
+    lin, sat = random_model(), random_model(saturation=6.0)
+    rest = inside_states(6, seed=9, frac=0.9)
+    rest[:, 3:] = 0.0
+    a, b = lin.evaluate(rest, SPEED, jacobian=True), sat.evaluate(rest, SPEED, jacobian=True)
+    np.testing.assert_allclose(b.forces, a.forces, rtol=1e-12)
+    np.testing.assert_allclose(b.jacobian, a.jacobian, rtol=1e-10,
+                               atol=1e-12 * np.abs(a.jacobian).max())  # fmt: skip
+    moving = inside_states(6, seed=9, frac=0.9)
+    assert np.abs(sat.evaluate(moving, SPEED).forces - lin.evaluate(moving, SPEED).forces).min() > 0
+
+
+@pytest.mark.parametrize("saturation", [0.0, 6.0])
+def test_fused_single_state_net_equals_the_per_net_path(monkeypatch, saturation):
+    m = random_model(saturation=saturation)
     assert m.fused is not None
     assert m.fused.n_inputs == 6 and m.fused.n_outputs == 4 * (1 + 2 + 3)  # line, 2 + 3 gates
     q = inside_states(12, seed=6, frac=0.95)
@@ -228,9 +249,12 @@ def test_fused_single_state_net_equals_the_per_net_path(monkeypatch):
     assert 0 < dev.max() < 1e-5, dev.max()  # float32, not the float64 numbers
 
 
-@pytest.mark.parametrize("transform,speed_input", [("asinh", False), ("linear", True)])
-def test_analytic_jacobian_equals_finite_differences(transform, speed_input):
-    m = random_model(transform, speed_input=speed_input)
+@pytest.mark.parametrize(
+    "transform,speed_input,saturation",
+    [("asinh", False, 0.0), ("linear", True, 0.0), ("asinh", False, 6.0)],
+)
+def test_analytic_jacobian_equals_finite_differences(transform, speed_input, saturation):
+    m = random_model(transform, speed_input=speed_input, saturation=saturation)
     assert m.analytic_jacobian
     q = inside_states(8, seed=4)
     w = 1.05 * SPEED if speed_input else SPEED
@@ -395,6 +419,7 @@ def _sidecar_for(m: AnnForceModel, spec, **extra):
                 "output_min": st.g_lo.tolist(),
                 "output_max": st.g_hi.tolist(),
                 "gate_scale": st.gate_scale.tolist(),
+                "gate_saturation": st.gate_saturation.tolist(),
             }
             for (name, _, _), st in zip(STAGES, m.stages, strict=True)
         },  # fmt: skip
@@ -408,11 +433,15 @@ def _sidecar_for(m: AnnForceModel, spec, **extra):
 
 
 def test_files_round_trip_and_wrong_bearing_is_refused(tmp_path):
+    q = inside_states(3)
+    sat = random_model(saturation=5.0)  # the gate saturation travels in the sidecar
+    write_ann(tmp_path / "sat.npz", [st.network for st in sat.stages], _sidecar_for(sat, SPEC))
+    np.testing.assert_allclose(load(SPEC, path=tmp_path / "sat.npz").evaluate(q, SPEED).forces,
+                               sat.evaluate(q, SPEED).forces, rtol=1e-13)  # fmt: skip
     m = random_model()
     path = tmp_path / "ann.npz"
     write_ann(path, [st.network for st in m.stages], _sidecar_for(m, SPEC))
     back = load(SPEC, path=path)
-    q = inside_states(3)
     np.testing.assert_allclose(back.evaluate(q, SPEED).forces, m.evaluate(q, SPEED).forces,
                                rtol=1e-13)  # fmt: skip
     # another bearing file: both hashes named

@@ -123,6 +123,20 @@ def test_ends_design_is_denser_near_the_clearance_ends(space):
     assert near[1] == pytest.approx(1 - 2 / math.pi * math.asin(140 / 160), abs=1 / n)  # 0.33
 
 
+def test_walls_design_fills_the_two_bands_next_to_the_walls_uniformly(space):
+    n = 2000
+    pts = build_design(f"walls:{n}", space, seed=3)
+    y = pts.states[:, 0] / 160e-6
+    assert np.all((np.abs(y) >= 0.75 - 1e-12) & (np.abs(y) <= 1 + 1e-12))
+    # Latin strata of u_y: exactly n/2 per side, and 1/4 of each side in each quarter band
+    assert np.sum(y < 0) == n // 2
+    for lo in (0.75, 0.8125, 0.875, 0.9375):
+        band = (np.abs(y) >= lo) & (np.abs(y) < lo + 0.0625)
+        assert np.sum(band) == pytest.approx(n / 4, abs=1)
+    codes, _ = space.domain.check(pts.states, OMEGA)
+    assert np.all(codes == 0)
+
+
 def test_seeds_reproduce_and_parts_are_independent_streams(space):
     a = build_design("lhs:30,random:10", space, seed=4)
     b = build_design("lhs:30,random:10", space, seed=4)
@@ -137,7 +151,7 @@ def test_mapping_is_the_inverse_of_to_unit_up_to_the_tilt_cut(space):
     rng = np.random.default_rng(1)
     u = rng.uniform(-1, 1, (500, 6))
     u[:100, 0] = rng.choice([-1, 1], 100) * rng.uniform(0.8, 1.0, 100)  # where ρ(y) cuts
-    for warp in ("uniform", "ends"):
+    for warp in ("uniform", "ends", "walls"):
         q, w = space.to_states(u, warp)
         assert np.allclose(space.to_unit(q, w, warp), u, rtol=0, atol=1e-12)
         assert np.all(w == OMEGA)

@@ -24,6 +24,8 @@ concatenated in order (each part its own random stream of --seed):
   lhs:N               Latin hypercube of N states (one per stratum of every input)
   ends:N              Latin hypercube with y denser near the clearance ends (y = 160 um
                       sin(pi u / 2))
+  walls:N             Latin hypercube with 120 um <= |y| <= 160 um (uniform in the two
+                      bands next to the walls)
   factorial:L         full factorial, L levels per input (L^6 states; L^7 with a speed
                       range)
   factorial:L1xL2x..  full factorial, Li levels of input i in the order y, theta, psi,

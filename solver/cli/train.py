@@ -138,6 +138,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="only the rows at rest with |y| <= this (µm) give damping rows (default: all)",
     )
     p.add_argument(
+        "--rate-gate-saturation",
+        type=float,
+        default=d.rate_gate_saturation,
+        help="saturation k of the rate net's gates, z = asinh(k v/a)/k (0: linear gates "
+        f"v/a; default {d.rate_gate_saturation:g}; docs/ann.md)",
+    )
+    p.add_argument(
         "--threads", type=int, default=d.threads, help=f"torch threads (default {d.threads})"
     )
     p.add_argument(
@@ -180,6 +187,7 @@ def run(args: argparse.Namespace) -> int:
         threads=args.threads,
         output_transform=args.output_transform,
         damping_weight=args.damping_weight,
+        rate_gate_saturation=args.rate_gate_saturation,
         damping_y_max_m=None if args.damping_y_max_um is None else args.damping_y_max_um / 1e6,
     )
 
@@ -257,6 +265,8 @@ def _command_of(args: argparse.Namespace, out: Path) -> str:
         parts += ["--damping-at-rest", "--damping-weight", f"{args.damping_weight:g}"]
         if args.damping_y_max_um is not None:
             parts += ["--damping-y-max-um", f"{args.damping_y_max_um:g}"]
+    if args.rate_gate_saturation:
+        parts += ["--rate-gate-saturation", f"{args.rate_gate_saturation:g}"]
     if args.speed_input:
         parts.append("--speed-input")
     if args.model is not None:

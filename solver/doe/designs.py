@@ -10,7 +10,10 @@ The mapping ``u → (y, θ, ψ, ẏ, θ̇, ψ̇[, Ω])`` (SPEC §3 "barrel"):
 - ``y = y_max · w(u_y)`` with the part's warp ``w``: ``uniform`` ``w(u) = u``; ``ends``
   ``w(u) = sin(π u / 2)`` (arcsine density ``∝ 1/√(1 − (y/y_max)²)``, denser toward the
   clearance ends ``|y| → y_max``: a third of the points lie beyond ``|y| = 140 µm``
-  against an eighth for ``uniform``);
+  against an eighth for ``uniform``); ``walls`` ``w(u) = ±(W + (1 − W)|u|)``, ``W = 3/4``
+  (:data:`WALL_FRACTION`): uniform in the two bands next to the walls, ``|y| ≥ 120 µm``
+  (the clearance ends, where most states are film failures and a surrogate needs the
+  ``ok`` ones densely);
 - ``(θ, ψ)``: the square ``(u_θ, u_ψ) ∈ [-1, 1]²`` is mapped onto the tilt section of the
   barrel at that ``y``, the square ``|θ|, |ψ| ≤ θ_max`` cut by the disc
   ``φ = √(θ² + ψ²) ≤ ρ(y) = (cl/2 − |y| − h_min − margin)/R``, by radial scaling along
@@ -70,11 +73,30 @@ def uniform_random(n: int, d: int, rng: np.random.Generator) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------ warps of y
+#: ``walls`` designs: |y| from this fraction of y_max to y_max (120–160 µm on the W501D)
+WALL_FRACTION = 0.75
+
+
+def _walls(u: np.ndarray) -> np.ndarray:
+    """``y/y_max = ±(W + (1 − W)|u|)``: uniform in the two bands ``W ≤ |y/y_max| ≤ 1``."""
+    return np.where(u < 0, -1.0, 1.0) * (WALL_FRACTION + (1 - WALL_FRACTION) * np.abs(u))
+
+
+def _unwalls(w: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`_walls` on its image (|w| ≥ W)."""
+    return np.where(w < 0, -1.0, 1.0) * (np.abs(w) - WALL_FRACTION) / (1 - WALL_FRACTION)
+
+
 WARPS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "uniform": lambda u: u,
     "ends": lambda u: np.sin(0.5 * math.pi * u),  # arcsine density, dense at |y| = y_max
+    "walls": _walls,
 }
-_UNWARPS = {"uniform": lambda w: w, "ends": lambda w: np.arcsin(np.clip(w, -1, 1)) * 2 / math.pi}
+_UNWARPS = {
+    "uniform": lambda w: w,
+    "ends": lambda w: np.arcsin(np.clip(w, -1, 1)) * 2 / math.pi,
+    "walls": _unwalls,
+}
 
 
 @dataclass(frozen=True)
@@ -90,6 +112,8 @@ class DesignKind:
 DESIGN_KINDS: dict[str, DesignKind] = {
     "lhs": DesignKind("lhs", "uniform", "Latin hypercube of N states"),
     "ends": DesignKind("lhs", "ends", "Latin hypercube of N states, y denser near ±y_max"),
+    "walls": DesignKind("lhs", "walls",
+                        "Latin hypercube of N states with 3/4 y_max <= |y| <= y_max"),
     "factorial": DesignKind("factorial", "uniform",
                             "full factorial: L levels per input, or L1xL2x... per input"),
     "factorial-ends": DesignKind("factorial", "ends",

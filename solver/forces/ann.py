@@ -437,6 +437,22 @@ def stage_columns(stage: int, n_inputs: int) -> tuple[int, ...]:
     return STAGES[stage][1] + ((6,) if n_inputs == 7 else ())
 
 
+def gate_multipliers(u, k) -> tuple[np.ndarray, np.ndarray]:
+    """The gate multipliers ``z = s_k(u)`` and their slopes ``dz/du`` of scaled gate
+    features ``u`` (..., G) (``u = f/a`` in [−1, 1]) with saturations ``k`` (G,):
+    ``s_k(u) = asinh(k u)/k`` for ``k > 0`` (slope 1 at rest, like ``u``; it grows like
+    ``ln`` for ``|u| ≫ 1/k``, as a squeeze force does through the ``asinh`` output
+    transform, so the gated net's ``R_j = g/z_j`` stays smooth from rest to the largest
+    rates), ``s_0(u) = u``."""
+    u = np.asarray(u, float)
+    k = np.asarray(k, float)
+    on = k > 0
+    ks = np.where(on, k, 1.0)
+    z = np.where(on, np.arcsinh(ks * u) / ks, u)
+    dz = np.where(on, 1.0 / np.sqrt(1.0 + (ks * u) ** 2), 1.0)
+    return z, dz
+
+
 @dataclass(frozen=True, eq=False)
 class Stage:
     """One net of the decomposition in scaled units with its scalings: ``x_lo, x_hi`` the
@@ -444,8 +460,9 @@ class Stage:
     outputs, ``g = g_lo + (o + 1)(g_hi − g_lo)/2`` (the base stage), or for a gated stage
     ``g_lo = −g_hi``, the largest magnitudes of its residuals, and ``gate_scale`` (one per
     gate column) the largest magnitudes of the gate features:
-    ``g = g_hi ⊙ Σ_j (f_j / gate_scale_j) o_j`` with ``o_j`` the net's j-th group of four
-    outputs (all in [−1, 1])."""
+    ``g = g_hi ⊙ Σ_j z_j o_j`` with ``o_j`` the net's j-th group of four outputs (all in
+    [−1, 1]) and the gate multipliers ``z_j = s_k(f_j / gate_scale_j)``
+    (:func:`gate_multipliers`; ``gate_saturation`` k per gate, 0: ``z_j = f_j/a_j``)."""
 
     network: Network
     x_lo: np.ndarray
@@ -453,10 +470,17 @@ class Stage:
     g_lo: np.ndarray
     g_hi: np.ndarray
     gate_scale: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gate_saturation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for k in ("x_lo", "x_hi", "g_lo", "g_hi", "gate_scale"):
             object.__setattr__(self, k, np.atleast_1d(np.asarray(getattr(self, k), float)))
+        k_sat = self.gate_saturation
+        k_sat = np.zeros(self.gate_scale.size) if k_sat is None else np.asarray(k_sat, float)
+        if k_sat.shape != self.gate_scale.shape or not (np.isfinite(k_sat) & (k_sat >= 0)).all():
+            raise AnnError(f"gate_saturation must be {self.gate_scale.size} numbers >= 0 (one "
+                           f"per gate), got {self.gate_saturation}")  # fmt: skip
+        object.__setattr__(self, "gate_saturation", k_sat)
         d = self.network.n_inputs
         n_out = len(LEARNT) * max(1, self.gate_scale.size)
         if self.x_lo.shape != (d,) or self.x_hi.shape != (d,):
@@ -554,6 +578,8 @@ class AnnForceModel:
         ginv = np.concatenate([1.0 / st.gate_scale for st in self.stages])
         object.__setattr__(self, "_gidx", np.array(gidx, int))
         object.__setattr__(self, "_ginv", ginv)
+        gsat = np.concatenate([st.gate_saturation for st in self.stages])
+        object.__setattr__(self, "_gsat", gsat if (gsat > 0).any() else None)
         object.__setattr__(self, "_fused", self._fuse(d))
         object.__setattr__(self, "_tangent", self._tangent_layers(d))
         span = self.x_hi - self.x_lo
@@ -765,9 +791,18 @@ class AnnForceModel:
         n = f.shape[0]
         z = np.empty((n, 1 + self._gidx.size))
         z[:, 0] = 1.0
-        z[:, 1:] = f[:, self._gidx] * self._ginv
+        z[:, 1:] = self._gates(f[:, self._gidx])[0]
         O = np.concatenate(outs, axis=1).reshape(n, z.shape[1], len(LEARNT))
         return np.einsum("nb,nbk->nk", z, O)
+
+    def _gates(self, fg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The gate multipliers ``z`` (..., G) of the gate features ``fg`` (..., G) and
+        ``∂z/∂f`` (None: the linear gates' ``1/a``)."""
+        u = fg * self._ginv
+        if self._gsat is None:
+            return u, None
+        z, dz = gate_multipliers(u, self._gsat)
+        return z, dz * self._ginv
 
     def _combine_jacobian(self, f: np.ndarray, outs, jacs) -> tuple[np.ndarray, np.ndarray]:
         """``g`` (N, 4) and ``∂g/∂f`` (N, 4, d) from the nets' outputs and their Jacobians
@@ -775,13 +810,14 @@ class AnnForceModel:
         n, d = f.shape
         z = np.empty((n, 1 + self._gidx.size))
         z[:, 0] = 1.0
-        z[:, 1:] = f[:, self._gidx] * self._ginv
+        z[:, 1:], dz = self._gates(f[:, self._gidx])
+        dz = np.broadcast_to(self._ginv, (n, self._gidx.size)) if dz is None else dz
         O = np.concatenate(outs, axis=1).reshape(n, z.shape[1], len(LEARNT))
         JO = np.concatenate(jacs, axis=1).reshape(n, z.shape[1], len(LEARNT), d)
         g = np.einsum("nb,nbk->nk", z, O)
         J = np.einsum("nb,nbkd->nkd", z, JO)
-        for j, (col, inv) in enumerate(zip(self._gidx, self._ginv, strict=True)):
-            J[:, :, col] += O[:, 1 + j, :] * inv
+        for j, col in enumerate(self._gidx):
+            J[:, :, col] += O[:, 1 + j, :] * dz[:, j, None]
         return g, J
 
     def _learnt(self, f: np.ndarray) -> np.ndarray:
@@ -851,7 +887,7 @@ class AnnForceModel:
         f[1] *= sc
         f[2] *= sc
         O = self._fused.forward(f).reshape(-1, len(LEARNT))
-        g = O[0] + (f[self._gidx] * self._ginv) @ O[1:]
+        g = O[0] + self._gates(f[self._gidx])[0] @ O[1:]
         w = (dd / (H * H)) ** 2
         if self.output_transform == "asinh":
             F = np.sinh(g[:3]) * self.output_scale
@@ -900,6 +936,10 @@ class AnnForceModel:
             A = A @ wt
         Z = S[:, t["gates"]] * t["ginv"]  # z (row 0) and ∂z/∂q (rows 1..6)
         Z[0, 0] = 1.0
+        if self._gsat is not None:  # saturating gates: z = s(u), ∂z = s′(u) ∂u
+            z, dz = gate_multipliers(Z[0, 1:], self._gsat)
+            Z[0, 1:] = z
+            Z[1:, 1:] *= dz
         P = A @ (t["kron"] @ Z[0]).reshape(A.shape[1], len(LEARNT))  # g, Σ_b z_b ∂O_b/∂q
         P[1:] += Z[1:] @ A[0].reshape(t["blocks"], len(LEARNT))  # the gates' product rule
         g = P[0].tolist()
@@ -948,6 +988,10 @@ class AnnForceModel:
         M = A.reshape(n, rows, t["blocks"], len(LEARNT))
         Z = S[:, :, t["gates"]] * t["ginv"]  # (N, 7, blocks): z and ∂z/∂q
         Z[:, 0, 0] = 1.0
+        if self._gsat is not None:  # saturating gates: z = s(u), ∂z = s′(u) ∂u
+            z, dz = gate_multipliers(Z[:, 0, 1:], self._gsat)
+            Z[:, 0, 1:] = z
+            Z[:, 1:, 1:] *= dz[:, None, :]
         P = np.einsum("nb,nrbk->nrk", Z[:, 0], M)  # g and Σ_b z_b ∂O_b/∂q
         P[:, 1:] += Z[:, 1:] @ M[:, 0]  # the gates' product rule
         g = P[:, 0]
@@ -984,7 +1028,7 @@ class AnnForceModel:
             Jx[:, :, 2] = Jf[:, :, 2] * sc
         else:
             o = self._fused.forward(f)
-            z = f[self._gidx] * self._ginv
+            z = self._gates(f[self._gidx])[0]
             O = o.reshape(-1, len(LEARNT))
             g = (O[0] + z @ O[1:])[None, :]
         G, dG = inverse_outputs(g[:, :3], self.output_transform, self.output_scale,
@@ -1047,6 +1091,7 @@ def from_sidecar(networks: Sequence[Network], meta: Mapping[str, Any], spec) -> 
             s["output_min"],
             s["output_max"],
             s["gate_scale"],
+            s.get("gate_saturation"),
         )  # fmt: skip
         for net, s in zip(networks, (meta["stages"][name] for name, _, _ in STAGES), strict=True)
     )

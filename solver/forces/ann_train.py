@@ -51,6 +51,7 @@ from solver.forces.ann import (
     Network,
     Stage,
     film_output,
+    gate_multipliers,
     ranges_of,
     sidecar_units,
     stage_columns,
@@ -104,6 +105,9 @@ class TrainConfig:
     damping_weight: float = 1.0
     #: the damping rows' states: |y| at most this (m; None: all rows at rest)
     damping_y_max_m: float | None = None
+    #: saturation k of the rate net's gates, ``z_j = asinh(k v_j/a_j)/k``
+    #: (:func:`solver.forces.ann.gate_multipliers`; 0: the linear gates ``v_j/a_j``)
+    rate_gate_saturation: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("hidden", "static_hidden", "line_hidden"):
@@ -127,6 +131,9 @@ class TrainConfig:
             raise ValueError(f"damping_y_max_m must be > 0 (or None), got {self.damping_y_max_m}")
         if not (math.isfinite(self.damping_weight) and self.damping_weight > 0):
             raise ValueError(f"damping_weight must be a positive number, got {self.damping_weight}")
+        k = self.rate_gate_saturation
+        if not (math.isfinite(k) and k >= 0):
+            raise ValueError(f"rate_gate_saturation must be a number >= 0, got {k}")
 
 
 @dataclass(frozen=True)
@@ -428,7 +435,7 @@ def _stage_sum(stages: Sequence[Stage], f: np.ndarray, d: int) -> np.ndarray:
         if gate is None:
             g += out
             continue
-        sv = f[:, list(gate)] / st.gate_scale
+        sv = gate_multipliers(f[:, list(gate)] / st.gate_scale, st.gate_saturation)[0]
         g += np.einsum("nj,njk->nk", sv, out.reshape(n, len(gate), -1))
     return g
 
@@ -572,19 +579,20 @@ def train_network(
             cfg = config
             if name == "rate" and config.rate_max_epochs is not None:
                 cfg = replace(config, max_epochs=config.rate_max_epochs)
-            xin, tgt, gates, wts = a, resid / g_hi, gf / gate_scale, np.ones(a.shape[0])
+            k_sat = np.full(len(rest), config.rate_gate_saturation if name == "rate" else 0.0)
+            zf = gate_multipliers(gf / gate_scale, k_sat)[0]
+            xin, tgt, gates, wts = a, resid / g_hi, zf, np.ones(a.shape[0])
             if name == "rate" and damping is not None:
                 xd, td, gd, md, rel = _damping_rows(damping, coords, config, scale, gate_scale,
                                                g_hi, cols, d)  # fmt: skip
                 lo, hi = np.minimum(lo, xd.min(axis=0)), np.maximum(hi, xd.max(axis=0))
-                xin, tgt, gates = (
-                    np.concatenate(p) for p in ((a, xd), (tgt, td), (gf / gate_scale, gd))
-                )
+                xin, tgt, gates = (np.concatenate(p) for p in ((a, xd), (tgt, td), (zf, gd)))
                 mk = np.concatenate([mk, md])
                 wts = np.concatenate([wts, config.damping_weight * rel])
             fit = fit_mlp(to_unit(xin, lo, hi), tgt, hidden[k], cfg, mask=mk, gates=gates,
                           weights=wts, on_epoch=cb)  # fmt: skip
-        stages.append(Stage(fit.network, lo, hi, g_lo, g_hi, gate_scale))
+        stages.append(Stage(fit.network, lo, hi, g_lo, g_hi, gate_scale,
+                            None if rest is None else k_sat))  # fmt: skip
         fits.append(fit)
     x_lo, x_hi = ranges_of(x[~at_rest])
     return TrainResult(
@@ -751,6 +759,7 @@ def train_from_dataset(
                 "output_max": st.g_hi.tolist(),
                 "gates": [FEATURES[j] for j in (STAGES[k][2] or ())],
                 "gate_scale": st.gate_scale.tolist(),
+                "gate_saturation": st.gate_saturation.tolist(),
             }
             for k, ((name, _, _), st) in enumerate(zip(STAGES, res.stages, strict=True))
         },
