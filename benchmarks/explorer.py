@@ -16,13 +16,16 @@ Prints a table of medians over ``--repeats`` measurements:
   bone, counted in the page as the websocket worker hands them over), the frames *drawn*
   (browser render frames at which the applied shaft pose changed) and the browser's own
   render rate (software WebGL here: the client, not the server, limits what is seen), and
-  the CPU time of the Chromium processes per drawn frame (the cost of the page's scene,
-  nearly independent of what else loads the machine);
-- load slider: from a key press in the browser to the server holding the value, to the
-  page showing the busy state ("computing …"), to the server having applied the surrogate's
-  preview of the new coupled point (``explorer.compute.fast_force_model``: debounce +
-  equilibrium + modes + pad fields), to the browser showing the new point's status line
-  (the new modes are on the page), and to the Reynolds point replacing the preview;
+  the CPU time of the Chromium processes per drawn frame, and of the GPU process alone (the
+  cost of the page's scene, nearly independent of what else loads the machine);
+- load slider, -1 kN by an arrow key on the slider and by a value typed in its number box
+  (an arrow key also turns viser 1.1.1's camera, which draws the scene): from the input to
+  the server holding the value, to the page showing the busy state ("computing …"), to the
+  server having applied the surrogate's preview of the new coupled point
+  (``explorer.compute.fast_force_model``: debounce + equilibrium + modes + pad fields), to
+  the page showing the new point's status line (the new modes are on the page), and to the
+  Reynolds point replacing the preview. The page's times are those of the DOM change
+  (mutation observers, wall clock) and of the page frame that holds it being committed;
 - page load also to the first interactive (Plotly) plot drawn;
 - simulation: "1 s simulated -> first playback frame", from the click on Simulate to the
   browser holding the run's playback, with the run's own wall time and the playback set-up
@@ -83,13 +86,22 @@ JS_COUNT_RECEIVED = """(() => {
   };
 })();"""
 JS_RECEIVED = "() => Object.assign({}, window.__ssvRx)"
-# Resolves (wall-clock ms) when the page first shows the busy state: a mutation observer, so
-# that watching does not load the page's main thread the way polling innerText would
-JS_WATCH_BUSY = """() => { window.__ssvBusy = new Promise((res) => {
-  const seen = () => document.body.textContent.includes("computing");
-  const obs = new MutationObserver(() => { if (seen()) { obs.disconnect(); res(Date.now()); } });
-  obs.observe(document.body, {subtree: true, childList: true, characterData: true});
-}); }"""
+# Wall-clock ms at which the page's DOM first holds each text (``window.__ssvSeen``), and at
+# which the page frame that holds it has been committed (``window.__ssvDrawn``: a task after the
+# next animation frame; with software WebGL a frame that also draws the scene waits for it).
+# Mutation observers: watching does not load the page's main thread the way polling
+# ``innerText`` (a layout of the whole page each time) would.
+JS_WATCH_TEXTS = """(texts) => {
+  const seen = (window.__ssvSeen = {}), drawn = (window.__ssvDrawn = {});
+  window.__ssvSeenAll = Promise.all(Object.entries(texts).map(([key, txt]) => new Promise((res) => {
+    const obs = new MutationObserver(() => {
+      if (!document.body.textContent.includes(txt)) return;
+      obs.disconnect(); seen[key] = Date.now();
+      requestAnimationFrame(() => setTimeout(() => { drawn[key] = Date.now(); res(); }, 0));
+    });
+    obs.observe(document.body, {subtree: true, childList: true, characterData: true});
+  })));
+}"""
 # True once every named skinned mesh is in the scene tree and built (its bones claimed)
 JS_SHAFT_BUILT = """(names) => {
   const tree = window.__viserSceneTree?.getState() ?? {};
@@ -168,31 +180,36 @@ def _cpu_seconds(seconds: float) -> float:
     return (time.process_time() - c0) / (time.perf_counter() - t0)
 
 
-def _browser_cpu_s() -> float:
-    """CPU seconds so far of this process's Chromium descendants (browser, renderer and the
-    software-GL GPU process): what a drawn frame costs, whatever else loads the machine."""
+def _browser_cpu_s() -> tuple[float, float]:
+    """CPU seconds so far of this process's Chromium descendants: (all of them: browser,
+    renderer and the software-GL GPU process; the GPU process alone). What a drawn frame
+    costs, whatever else loads the machine."""
     import psutil
 
-    total = 0.0
+    total = gpu = 0.0
     for p in psutil.Process().children(recursive=True):
         try:
             if "chrom" in p.name():
                 t = p.cpu_times()
                 total += t.user + t.system
+                if "--type=gpu-process" in p.cmdline():
+                    gpu += t.user + t.system
         except psutil.Error:
             pass
-    return total
+    return total, gpu
 
 
 def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[list[str]]:
     server_fps, push_ms, received_fps, drawn_fps, render_fps = [], [], [], [], []
-    loads, cpu_per_frame = [], []
+    loads, cpu_per_frame, gpu_per_frame = [], [], []
     for _ in range(repeats):
         rx0 = page.evaluate(JS_RECEIVED)
         f0, t0, b0 = s.frames, time.perf_counter(), _browser_cpu_s()
         n_raf, n_changed = page.evaluate(JS_RENDER_WINDOW, int(seconds * 1000))
         dt = time.perf_counter() - t0
-        cpu_per_frame.append((_browser_cpu_s() - b0) / max(n_changed, 1))
+        b1 = _browser_cpu_s()
+        cpu_per_frame.append((b1[0] - b0[0]) / max(n_changed, 1))
+        gpu_per_frame.append((b1[1] - b0[1]) / max(n_changed, 1))
         rx1 = page.evaluate(JS_RECEIVED)
         server_fps.append((s.frames - f0) / dt)
         push_ms.append(1e3 * statistics.median(s.frame_push_s))
@@ -228,6 +245,12 @@ def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[
             "Chromium processes (software GL), all threads; little changed by the load",
         ],
         [
+            "  of it the GPU process",
+            f"{1e3 * _median(gpu_per_frame):.0f}",
+            "ms",
+            "SwiftShader drawing the WebGL scene (renderer main thread waits on it)",
+        ],
+        [
             "browser render frames",
             f"{_median(render_fps):.1f}",
             "frames/s",
@@ -237,52 +260,77 @@ def _animation(app: ExplorerApp, s, page, seconds: float, repeats: int) -> list[
     ]
 
 
+# The number box beside a slider (viser's slider component): typing in it moves no camera
+JS_MARK_NUMBER_BOX = """(el) => {
+  let p = el;
+  while (p && !p.querySelector('input:not([type=hidden])')) p = p.parentElement;
+  p.querySelector('input:not([type=hidden])').setAttribute('data-ssv-number-box', '1'); }"""
+
+
+def _load_step(s, page, change) -> dict[str, float]:
+    """One load change of -1 kN by ``change(new_value)`` in the page; its times (s) from the
+    input: server value, busy state and new modes in the page (DOM) and in a drawn page frame,
+    preview and Reynolds point applied, with the server CPU to the preview."""
+    assert s.wait_idle(TIMEOUT_S)
+    time.sleep(0.5)  # the last point's scene and plot updates drawn
+    v0, a0, p0, r0 = s.load_kn, s.applied, s.previews, s._t_request
+    shown = f"Showing {v0 - 1:.0f} kN, {s.speed_rpm:.0f} rpm"  # the status line of the new point
+    page.evaluate(JS_WATCH_TEXTS, {"busy": "computing", "shown": shown})
+    wall0 = time.time()
+    t0, c0 = time.perf_counter(), time.process_time()
+    change(v0 - 1)
+    out = {}
+    _wait(lambda: s._t_request != r0, "the slider value on the server")
+    out["server"] = s._t_request - t0  # when the server's session took the value
+    # the surrogate's preview (explorer.compute.fast_force_model), then the Reynolds point
+    _wait(lambda: s.previews > p0 or s.applied > a0, "the preview")
+    if s.previews > p0:
+        out["preview"] = s._t_request + s.last_preview_latency_s - t0
+        out["cpu_preview"] = time.process_time() - c0
+        out["preview_s"] = s.shown.elapsed_s
+    page.evaluate("() => window.__ssvSeenAll")
+    seen, drawn = page.evaluate("() => [window.__ssvSeen, window.__ssvDrawn]")
+    out["busy"], out["busy_drawn"] = seen["busy"] / 1e3 - wall0, drawn["busy"] / 1e3 - wall0
+    out["shown"], out["shown_drawn"] = seen["shown"] / 1e3 - wall0, drawn["shown"] / 1e3 - wall0
+    _wait(lambda: s.applied > a0, "the recomputed point")
+    out["applied"] = time.perf_counter() - t0
+    out["compute_s"] = s.shown.elapsed_s
+    return out
+
+
 def _slider(app: ExplorerApp, s, page, repeats: int) -> list[list[str]]:
     s.set_play(False)
     time.sleep(0.5)
     slider = page.get_by_role("slider", name="Axial load (kN)", exact=True)
-    to_server, to_busy, to_applied, to_browser, compute_s = [], [], [], [], []
-    to_preview, preview_s, cpu_preview = [], [], []
-    for _ in range(repeats):
-        assert s.wait_idle(TIMEOUT_S)
-        v0, a0, p0 = s.load_kn, s.applied, s.previews
-        rpm = s.speed_rpm
-        shown = f"Showing {v0 - 1:.0f} kN, {rpm:.0f} rpm"  # the status line of the new point
+    slider.evaluate(JS_MARK_NUMBER_BOX)
+    box = page.locator("[data-ssv-number-box]")
+
+    def key(_v: float) -> None:
         slider.focus()
-        page.evaluate(JS_WATCH_BUSY)
-        wall0 = time.time()
-        t0, c0 = time.perf_counter(), time.process_time()
         slider.press("ArrowLeft")
-        to_busy.append(page.evaluate("() => window.__ssvBusy") / 1e3 - wall0)
-        _wait(lambda v0=v0: s.load_kn != v0, "the slider value on the server")
-        to_server.append(time.perf_counter() - t0)
-        # the surrogate's preview (explorer.compute.fast_force_model), then the Reynolds point
-        _wait(lambda a0=a0, p0=p0: s.previews > p0 or s.applied > a0, "the preview")
-        if s.previews > p0:
-            to_preview.append(time.perf_counter() - t0)
-            cpu_preview.append(time.process_time() - c0)
-            preview_s.append(s.shown.elapsed_s)
-        page.wait_for_function(
-            "(s) => document.body.innerText.includes(s)", arg=shown, polling=10,
-            timeout=TIMEOUT_S * 1e3,
-        )  # fmt: skip
-        to_browser.append(time.perf_counter() - t0)
-        _wait(lambda a0=a0: s.applied > a0, "the recomputed point")
-        to_applied.append(time.perf_counter() - t0)
-        compute_s.append(s.shown.elapsed_s)
-    ms = lambda xs: f"{1e3 * _median(xs):.0f}"  # noqa: E731
-    sec = lambda xs: f"{_median(xs):.2f}"  # noqa: E731
+
+    keys = [_load_step(s, page, key) for _ in range(repeats)]
+    boxes = [_load_step(s, page, lambda v: box.fill(f"{v:g}")) for _ in range(repeats)]
+    med = lambda rs, k: _median([r[k] for r in rs if k in r])  # noqa: E731
+    ms = lambda rs, k: f"{1e3 * med(rs, k):.0f}"  # noqa: E731
+    sec = lambda rs, k: f"{med(rs, k):.2f}"  # noqa: E731
     fast = compute.fast_force_model(app.am, s.force_model) or "none"
     return [
-        ["key press -> server value", ms(to_server), "ms", "websocket round trip"],
-        ["key press -> busy shown", ms(to_busy), "ms", "'computing …' in the page"],
-        ["key press -> preview applied", sec(to_preview), "s",
+        ["key press -> server value", ms(keys, "server"), "ms", "websocket round trip"],
+        ["key press -> busy shown", ms(keys, "busy"), "ms", "'computing …' in the page (DOM)"],
+        ["  ... in a drawn page frame", ms(keys, "busy_drawn"), "ms", "that frame committed"],
+        ["key press -> preview applied", sec(keys, "preview"), "s",
          f"{fast} equilibrium + modes + pads, debounce {DEBOUNCE_S} s"],
-        ["  server CPU in that time", sec(cpu_preview), "s", "process CPU, all threads"],
-        ["key press -> new modes shown", sec(to_browser), "s", "status line in the browser"],
-        ["key press -> Reynolds applied", sec(to_applied), "s", "refined in the background"],
-        ["preview point compute", sec(preview_s), "s", f"{fast}, one point"],
-        ["Reynolds point compute", sec(compute_s), "s", "equilibrium + K,C + 14 modes"],
+        ["  server CPU in that time", sec(keys, "cpu_preview"), "s", "process CPU, all threads"],
+        ["key press -> new modes shown", sec(keys, "shown"), "s", "status line in the page (DOM)"],
+        ["  ... in a drawn page frame", sec(keys, "shown_drawn"), "s", "that frame committed"],
+        ["key press -> Reynolds applied", sec(keys, "applied"), "s", "refined in the background"],
+        ["number box -> busy shown", ms(boxes, "busy"), "ms",
+         "typed value: no camera move (an arrow key also turns viser's camera)"],
+        ["number box -> new modes shown", sec(boxes, "shown"), "s", "status line (DOM)"],
+        ["preview point compute", sec(keys + boxes, "preview_s"), "s", f"{fast}, one point"],
+        ["Reynolds point compute", sec(keys + boxes, "compute_s"), "s",
+         "equilibrium + K,C + 14 modes"],
     ]  # fmt: skip
 
 

@@ -11,7 +11,9 @@ import time
 import traceback
 from typing import Protocol
 
-FRAME_RATE_HZ = 45.0  # animation frames pushed per second per playing tab (target)
+FRAME_RATE_HZ = 30.0  # animation frames pushed per second per playing tab (target; a frame
+# costs the server 8-16 ms for its 144 pose messages, a playing tab ~1/3 of a core at 30/s,
+# while a browser with software WebGL on 2 cores draws 3-7 frames/s of them)
 JOIN_TIMEOUT_S = 5.0
 
 

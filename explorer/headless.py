@@ -1,7 +1,11 @@
 """Headless Chromium for the explorer's end-to-end test and benchmark (Debian package).
 
 Software WebGL (SwiftShader) flags as measured in ``shared/VISER_NOTES.md``; the browser
-is the system one at ``CHROMIUM`` (never a downloaded build).
+is the system one at ``CHROMIUM`` (never a downloaded build). ``--disable-gpu-compositing``:
+the page is composited in software, as Chromium does on a machine without a usable GPU;
+measured against compositing through SwiftShader too, the page loads 1–4 s sooner and draws
+~35 % more frames for ~25 % less CPU each, but each drawn frame holds the page's main thread
+longer (docs/explorer.md, "Browser side: where a load change and a frame spend their time").
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = (
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
+    "--disable-gpu-compositing",
     "--no-sandbox",
     "--disable-quic",
     "--no-first-run",

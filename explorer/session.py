@@ -47,7 +47,9 @@ from explorer.scene import (
     machine_camera,
 )
 
-DEBOUNCE_S = 0.15  # quiet time after the last slider move before a new point is computed
+DEBOUNCE_S = 0.1  # quiet time after the last slider move before a new point is computed
+# (above viser's 50 ms throttle of a dragged slider's updates, so a drag still coalesces)
+SEND_GAP_S = 0.003  # after a flush: viser's send loop takes what is queued as its own batch
 PLOT_DELAY_S = 0.05  # plots re-rendered this long after the last change
 SCREENSHOT_SIZE = (720, 1280)  # (height, width) of the screenshot render
 RENDER_TIMEOUT_S = 30.0
@@ -359,6 +361,7 @@ class Session:
         self._t_request = time.perf_counter()
         self._texts()
         self._show_status()  # busy at once, before any computation starts
+        self._send_gui()
         delay = 0.0 if self.s.cache.get(key) is not None else DEBOUNCE_S
         self.s.compute_queue.submit(self.id, lambda: self._compute(key), delay)
 
@@ -475,6 +478,16 @@ class Session:
         if self.panel is not None:
             self.panel.status.content = self.status_md
 
+    def _send_gui(self) -> None:
+        """Send the GUI updates queued so far as a message batch of their own (lock held,
+        so that no animation frame joins it). viser's page applies a batch of only GUI
+        updates when it arrives, but one that also carries scene updates (pads, bone
+        poses) at its next drawn frame — 0.1–0.9 s later in a browser that renders WebGL
+        in software: busy state and status line go first, the scene follows."""
+        if self.client is not None:
+            self.client.flush()
+            time.sleep(SEND_GAP_S)
+
     def _show_point(self) -> None:
         """Push the shown point to the panel and the scene (lock held)."""
         p = self.panel
@@ -491,6 +504,7 @@ class Session:
                 p.speed.value = self.speed_rpm
                 if p.force_model is not None:
                     p.force_model.value = self.force_model
+            self._send_gui()  # the new modes on the page before the scene follows
         self._show_pads()
         if self.picked is not None:
             self._show_pick()
@@ -666,7 +680,7 @@ class Session:
                 self.phase = (self.phase + 2 * math.pi * self.animation_hz * dt_s) % (2 * math.pi)
             self._pose_dirty = False
         pos, q = self.pose()
-        with self.client.atomic():
+        with self._lock, self.client.atomic():  # not inside a GUI batch (_send_gui)
             self.scene.push_pose(pos, q)
         self.frames += 1
         self.frame_push_s = self.frame_push_s[-199:] + [time.perf_counter() - t0]

@@ -70,6 +70,18 @@ def _animates_in(page) -> bool:
     return False
 
 
+def _camera_still(client, quiet_s: float = 1.0) -> bool:
+    """True when the camera the page reports has not moved for ``quiet_s``."""
+
+    def pose():
+        c = client.camera
+        return np.concatenate([c.position, c.look_at, [c.fov, c.image_width, c.image_height]])
+
+    before = pose()
+    time.sleep(quiet_s)
+    return bool(np.allclose(pose(), before, rtol=0, atol=1e-9))
+
+
 def _drawn(img: np.ndarray) -> np.ndarray:
     """Pixels of a render that show something (not the empty background)."""
     rgb = img[..., :3].astype(float)
@@ -225,6 +237,7 @@ def test_browser_drives_the_server(app):
                 "the bearing view's visibility in the browser",
             )
             time.sleep(2.0)  # the camera move and a few renders
+            _wait(lambda: _camera_still(s1.client), "the camera to settle")
             cam = s1.client.camera
             pose = CameraPose(
                 np.array(cam.position), np.array(cam.look_at), np.array(cam.up_direction), 0.0
@@ -243,13 +256,20 @@ def test_browser_drives_the_server(app):
                 coloured = (img[ij[:, 1], ij[:, 0], 3] > 0) & (np.ptp(rgb, axis=1) > 25)
                 assert coloured.mean() > 0.7, f"{side} pads not drawn: {coloured.mean():.0%}"
 
-            # a click on a pad gives its readout
-            px, _ = project(
-                s1.scene.pad_centres_world("direct"), pose, cam.fov, cam.image_width,
-                cam.image_height,
-            )  # fmt: skip
-            page.mouse.click(float(px[5, 0]), float(px[5, 1]))
-            _wait(lambda: s1.picked == ("direct", 5), "the clicked pad")
+            # a click on a pad gives its readout (the pixel from the camera the page last
+            # reported; on a loaded machine that report can lag a frame: click again)
+            t_end = time.monotonic() + DEADLINE_S
+            while s1.picked != ("direct", 5) and time.monotonic() < t_end:
+                cam = s1.client.camera
+                pose = CameraPose(np.array(cam.position), np.array(cam.look_at),
+                                  np.array(cam.up_direction), 0.0)  # fmt: skip
+                px, _ = project(s1.scene.pad_centres_world("direct"), pose, cam.fov,
+                                cam.image_width, cam.image_height)  # fmt: skip
+                page.mouse.click(float(px[5, 0]), float(px[5, 1]))
+                t_click = time.monotonic() + 10.0
+                while s1.picked != ("direct", 5) and time.monotonic() < t_click:
+                    time.sleep(0.1)
+            assert s1.picked == ("direct", 5), f"the clicked pad: {s1.picked}"
             _wait(lambda: "direct pad 6" in page.evaluate(JS_TEXT), "the pad readout")
             assert "min film" in s1.pad_md and "MPa" in s1.pad_md
 
