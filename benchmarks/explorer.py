@@ -18,9 +18,11 @@ Prints a table of medians over ``--repeats`` measurements:
   render rate (software WebGL here: the client, not the server, limits what is seen), and
   the CPU time of the Chromium processes per drawn frame, and of the GPU process alone (the
   cost of the page's scene, nearly independent of what else loads the machine);
-- load slider, -1 kN by an arrow key on the slider and by a value typed in its number box
-  (an arrow key also turns viser 1.1.1's camera, which draws the scene): from the input to
-  the server holding the value, to the page showing the busy state ("computing …"), to the
+- load slider, -1 kN by an arrow key on the slider and by a value typed in its number box:
+  from the driver's command (playwright: locate, focus, press; several round trips to the
+  browser, 0.2-0.3 s on a loaded machine) and from the input event's time stamp in the page
+  (what a user's key press sees, a wait in the page's queue included) to the server
+  holding the value, to the page showing the busy state ("computing …"), to the
   server having applied the surrogate's preview of the new coupled point
   (``explorer.compute.fast_force_model``: debounce + equilibrium + modes + pad fields), to
   the page showing the new point's status line (the new modes are on the page), and to the
@@ -101,6 +103,29 @@ JS_WATCH_TEXTS = """(texts) => {
     });
     obs.observe(document.body, {subtree: true, childList: true, characterData: true});
   })));
+  // when the browser took the user's input (the event's time stamp: a key press or a typed
+  // value, waiting in the page's queue included): times from it leave out the driver's
+  // commands to the browser (locating and focusing the element, several round trips)
+  window.__ssvInputAt = null;
+  const at = (e) => { window.__ssvInputAt ??= performance.timeOrigin + e.timeStamp; };
+  window.addEventListener('keydown', at, {capture: true, once: true});
+  window.addEventListener('input', at, {capture: true, once: true});
+}"""
+# Wall-clock ms at which the browser's scene tree first holds new direct pads (their poses or
+# colours replaced: the new point's pads), and at which the page frame after it is committed
+PADS = "/thrust/direct/pads"
+JS_WATCH_PADS = """(name) => {
+  const tree = window.__viserSceneTree, w = (window.__ssvPads = {});
+  const sig = () => { const p = tree.getState()[name]?.message.props ?? {};
+    return [p.batched_positions, p.batched_wxyzs, p.batched_colors]; };
+  const first = sig();
+  window.__ssvPadsAll = new Promise((res) => {
+    const unsub = tree.subscribe(() => {
+      if (sig().every((x, i) => x === first[i])) return;
+      unsub(); w.seen = Date.now();
+      requestAnimationFrame(() => setTimeout(() => { w.drawn = Date.now(); res(); }, 0));
+    });
+  });
 }"""
 # True once every named skinned mesh is in the scene tree and built (its bones claimed)
 JS_SHAFT_BUILT = """(names) => {
@@ -144,7 +169,7 @@ def _page_load(pw, app: ExplorerApp, repeats: int) -> list[list[str]]:
     app.server.on_client_connect(lambda _c: t_connect.append(time.perf_counter()))
     to_client, to_scene, to_plot, busy, loads = [], [], [], 0, []
     for _ in range(repeats):
-        ctx, page = headless.launch(pw, VIEWPORT)
+        ctx, page = headless.launch(pw, VIEWPORT, software_compositing=True)
         try:
             n0 = len(t_connect)
             busy += not app.background.idle()
@@ -276,6 +301,7 @@ def _load_step(s, page, change) -> dict[str, float]:
     v0, a0, p0, r0 = s.load_kn, s.applied, s.previews, s._t_request
     shown = f"Showing {v0 - 1:.0f} kN, {s.speed_rpm:.0f} rpm"  # the status line of the new point
     page.evaluate(JS_WATCH_TEXTS, {"busy": "computing", "shown": shown})
+    page.evaluate(JS_WATCH_PADS, PADS)
     wall0 = time.time()
     t0, c0 = time.perf_counter(), time.process_time()
     change(v0 - 1)
@@ -292,6 +318,14 @@ def _load_step(s, page, change) -> dict[str, float]:
     seen, drawn = page.evaluate("() => [window.__ssvSeen, window.__ssvDrawn]")
     out["busy"], out["busy_drawn"] = seen["busy"] / 1e3 - wall0, drawn["busy"] / 1e3 - wall0
     out["shown"], out["shown_drawn"] = seen["shown"] / 1e3 - wall0, drawn["shown"] / 1e3 - wall0
+    page.evaluate("() => window.__ssvPadsAll")
+    pads = page.evaluate("() => window.__ssvPads")
+    at = page.evaluate("() => window.__ssvInputAt")
+    if at is not None:  # from the page's own input event
+        rel = lambda t_ms: (t_ms - at) / 1e3  # noqa: E731
+        out.update(page_busy=rel(seen["busy"]), page_shown=rel(seen["shown"]),
+                   page_shown_drawn=rel(drawn["shown"]), page_pads=rel(pads["seen"]),
+                   page_pads_drawn=rel(pads["drawn"]))  # fmt: skip
     _wait(lambda: s.applied > a0, "the recomputed point")
     out["applied"] = time.perf_counter() - t0
     out["compute_s"] = s.shown.elapsed_s
@@ -316,17 +350,25 @@ def _slider(app: ExplorerApp, s, page, repeats: int) -> list[list[str]]:
     sec = lambda rs, k: f"{med(rs, k):.2f}"  # noqa: E731
     fast = compute.fast_force_model(app.am, s.force_model) or "none"
     return [
-        ["key press -> server value", ms(keys, "server"), "ms", "websocket round trip"],
+        ["key press -> server value", ms(keys, "server"), "ms",
+         "from the driver's command (locate, focus, press)"],
         ["key press -> busy shown", ms(keys, "busy"), "ms", "'computing …' in the page (DOM)"],
         ["  ... in a drawn page frame", ms(keys, "busy_drawn"), "ms", "that frame committed"],
+        ["  ... from the page's keydown", ms(keys, "page_busy"), "ms",
+         "the key event's time stamp: without the driver's commands"],
         ["key press -> preview applied", sec(keys, "preview"), "s",
          f"{fast} equilibrium + modes + pads, debounce {DEBOUNCE_S} s"],
         ["  server CPU in that time", sec(keys, "cpu_preview"), "s", "process CPU, all threads"],
         ["key press -> new modes shown", sec(keys, "shown"), "s", "status line in the page (DOM)"],
         ["  ... in a drawn page frame", sec(keys, "shown_drawn"), "s", "that frame committed"],
+        ["  ... from the page's keydown", sec(keys, "page_shown"), "s", "status line (DOM)"],
+        ["  ... in a drawn page frame", sec(keys, "page_shown_drawn"), "s", "from the keydown"],
+        ["keydown -> new pads in the page", sec(keys, "page_pads"), "s",
+         "the preview's pads in the browser's scene tree"],
+        ["  ... in a drawn page frame", sec(keys, "page_pads_drawn"), "s", "from the keydown"],
         ["key press -> Reynolds applied", sec(keys, "applied"), "s", "refined in the background"],
-        ["number box -> busy shown", ms(boxes, "busy"), "ms",
-         "typed value: no camera move (an arrow key also turns viser's camera)"],
+        ["number box -> busy shown", ms(boxes, "busy"), "ms", "a value typed (DOM)"],
+        ["  ... from the page's input event", ms(boxes, "page_busy"), "ms", "(DOM)"],
         ["number box -> new modes shown", sec(boxes, "shown"), "s", "status line (DOM)"],
         ["preview point compute", sec(keys + boxes, "preview_s"), "s", f"{fast}, one point"],
         ["Reynolds point compute", sec(keys + boxes, "compute_s"), "s",
@@ -414,7 +456,7 @@ def main() -> int:
             window = f"process CPU over {args.idle_seconds:g} s"
             cpu = 100 * _cpu_seconds(args.idle_seconds)
             rows.append(["idle CPU, no client", f"{cpu:.1f}", "% of a core", window])
-            ctx, page = headless.launch(pw, VIEWPORT)
+            ctx, page = headless.launch(pw, VIEWPORT, software_compositing=True)
             ctx.set_default_timeout(TIMEOUT_S * 1e3)
             try:
                 ctx.add_init_script(JS_COUNT_RECEIVED)

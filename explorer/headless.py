@@ -1,11 +1,14 @@
 """Headless Chromium for the explorer's end-to-end test and benchmark (Debian package).
 
 Software WebGL (SwiftShader) flags as measured in ``shared/VISER_NOTES.md``; the browser
-is the system one at ``CHROMIUM`` (never a downloaded build). ``--disable-gpu-compositing``:
-the page is composited in software, as Chromium does on a machine without a usable GPU;
-measured against compositing through SwiftShader too, the page loads 1–4 s sooner and draws
-~35 % more frames for ~25 % less CPU each, but each drawn frame holds the page's main thread
-longer (docs/explorer.md, "Browser side: where a load change and a frame spend their time").
+is the system one at ``CHROMIUM`` (never a downloaded build). ``software_compositing``
+(``--disable-gpu-compositing``, what ``benchmarks/explorer.py`` measures): the page is
+composited in software, as Chromium does on a machine without a usable GPU; against
+compositing through SwiftShader (the default here, what the end-to-end tests use) the page
+loads 1–4 s sooner and draws ~35 % more frames for ~25 % less CPU each, but each drawn
+frame holds the page's main thread longer, and a click on a pad in the bearing view was
+not picked in 3 of 8 end-to-end runs with it (0 of 3 without; docs/explorer.md, "Browser
+side: where a load change and a frame spend their time").
 """
 
 from __future__ import annotations
@@ -17,7 +20,6 @@ CHROMIUM = Path("/usr/bin/chromium")
 FLAGS = (
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
-    "--disable-gpu-compositing",
     "--no-sandbox",
     "--disable-quic",
     "--no-first-run",
@@ -37,14 +39,18 @@ def available() -> bool:
     return CHROMIUM.exists()
 
 
-def launch(pw, viewport: dict | None = None):
-    """A persistent headless Chromium context with a fresh profile; returns (context, page)."""
+SOFTWARE_COMPOSITING = "--disable-gpu-compositing"
+
+
+def launch(pw, viewport: dict | None = None, software_compositing: bool = False):
+    """A persistent headless Chromium context with a fresh profile; returns (context, page).
+    ``software_compositing``: composite the page in software (module docstring)."""
     profile = tempfile.mkdtemp(prefix="ssv-chromium-")
     ctx = pw.chromium.launch_persistent_context(
         profile,
         executable_path=str(CHROMIUM),
         headless=True,
-        args=list(FLAGS),
+        args=list(FLAGS) + ([SOFTWARE_COMPOSITING] if software_compositing else []),
         viewport=viewport or VIEWPORT,
     )
     page = ctx.pages[0] if ctx.pages else ctx.new_page()

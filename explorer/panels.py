@@ -50,12 +50,18 @@ WHIRL_TEXT = {  # solver.linear.modal.classify_whirl labels as the page says the
     "axial": "axial (no whirl)",
 }
 
-# viser 1.1.1 ties a slider's <label for=...> to the slider's root element, so the thumb
-# (role=slider) and its number box have no accessible name. This page script (run once per
-# page from an HTML element, the only way the explorer can add one) copies each label's
-# text onto the thumb and the number box as aria-label.
-ARIA_LABELS_HTML = """<img alt="" style="display:none" src="data:," onerror="
-if (!window.__ssvAria) { window.__ssvAria = true;
+# The explorer's page script (run once per page from an HTML element, the only way the
+# explorer can add one) mends two things of viser 1.1.1's page:
+# - a slider's <label for=...> names the slider's root element, so the thumb (role=slider)
+#   and its number box have no accessible name: the script copies each label's text onto
+#   the thumb and the number box as aria-label;
+# - the keyboard camera controls (a keydown listener on the document) skip only INPUT,
+#   TEXTAREA and SELECT targets, so an arrow key on a slider thumb (a div) also turns the
+#   camera, and the frame that draws it holds the page for 0.5 s before the busy state shows:
+#   a keydown listener on the body (React has handled the key at its root below it) keeps
+#   arrow keys on a slider thumb from reaching the document.
+PAGE_SCRIPT_HTML = """<img alt="" style="display:none" src="data:," onerror="
+if (!window.__ssvPage) { window.__ssvPage = true;
   const name = (el) => { const root = el.closest('[id]');
     const sel = 'label[for=&quot;' + CSS.escape(root ? root.id : '') + '&quot;]';
     const lab = root && document.querySelector(sel);
@@ -68,7 +74,10 @@ if (!window.__ssvAria) { window.__ssvAria = true;
     if (box && box.getAttribute('aria-label') !== v) box.setAttribute('aria-label', v);
   });
   new MutationObserver(fix).observe(document.body, {subtree: true, childList: true});
-  fix(); }">"""
+  fix();
+  document.body.addEventListener('keydown', (e) => {
+    if (e.code.startsWith('Arrow') && e.target instanceof Element
+        && e.target.closest('[role=slider]')) e.stopPropagation(); }); }">"""
 
 
 def units(msg: str) -> str:
@@ -293,7 +302,7 @@ class Panel:
         self.gui = gui
         self.spec = spec
         gui.configure_theme(control_width="large")
-        gui.add_html(ARIA_LABELS_HTML)
+        gui.add_html(PAGE_SCRIPT_HTML)
         self.load = self.force_model = None
         with gui.add_folder("Operating point"):
             if spec.coupled:

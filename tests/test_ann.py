@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 
 from solver.cli.main import main as ssv
-from solver.doe.dataset import Dataset, file_sha256, solver_settings, write_dataset
+from solver.doe.dataset import Dataset, file_sha256, read_dataset, solver_settings, write_dataset
 from solver.forces import BarrelDomain, ann, fd_jacobian, fd_steps, make_force_model
 from solver.forces.ann import (
     SIDECAR_KEYS,
@@ -490,12 +491,14 @@ def test_shipped_net_matches_fresh_reynolds_states():
     fb = m.evaluate(q, SPEED, jacobian=True)
     assert fb.ok.all() and not ref.failed.any()
     # at rest the static nets: F_y within 1 % + 100 N (a wrong film weight, transform or
-    # stage sum is off by 10–1000 %); moments and states in motion within 5 % + 300 N m
+    # stage sum is off by 10–1000 %); moments and states in motion within 5 % + 300 N m,
+    # F_y in motion within 5 % + 5 kN (the net's absolute F_y error at moderate states in
+    # motion: median 1.0 kN, p95 4.1 kN, docs/ann.md; 3e-5 of F_y's range over the barrel)
     rest = np.abs(q[:, 3:]).max(axis=1) == 0
     err = np.abs(fb.forces - ref.forces)
     static_tol = 0.01 * np.abs(ref.forces[rest, 0]) + 100.0
     assert (err[rest, 0] <= static_tol).all(), (fb.forces, ref.forces)
-    tol = 0.05 * np.abs(ref.forces) + [2e3, 300.0, 300.0]
+    tol = 0.05 * np.abs(ref.forces) + [5e3, 300.0, 300.0]
     assert (err <= tol).all(), (fb.forces, ref.forces)
     # the learnt film within 15 % + 1 µm of the solver's
     assert (np.abs(fb.min_film_m - ref.min_film_m) <= 0.15 * ref.min_film_m + 1e-6).all()
@@ -577,6 +580,9 @@ def test_shipped_sidecar_has_the_documented_keys_and_reproduction_commands():
     assert meta["dataset_command"] and all(
         c.startswith("ssv dataset ") for c in meta["dataset_command"]
     )
+    # each training file is identified by its rows too (its file hash changes with the time
+    # stamps of every regeneration)
+    assert all(re.fullmatch(r"[0-9a-f]{64}", f["data_sha256"]) for f in meta["dataset"]["files"])
     doc = (REPO_ROOT / "docs" / "ann.md").read_text()
     assert meta["command"] in doc and all(c in doc for c in meta["dataset_command"])
     for key in SIDECAR_KEYS:
@@ -636,6 +642,7 @@ def test_ssv_train_writes_weights_and_sidecar(tmp_path, capsys):
             meta["dataset"]["rate_rows"]) == (60, 120, 240)  # fmt: skip
     (record,) = meta["dataset"]["files"]
     assert record["sha256"] == file_sha256(data) and record["path"] == str(data)
+    assert record["data_sha256"] == read_dataset(data, SPEC).content_sha256()
     assert record["excluded_rows"] == {"film_failure": 7} and record["film_rows"] == 420
     assert meta["bearing"]["sha256"] == file_sha256(SPEC.source)
     assert meta["training"]["seed"] == 3 and meta["training"]["split"] == [0.8, 0.15, 0.05]

@@ -14,6 +14,7 @@ import json
 import math
 import re
 import shlex
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -218,7 +219,19 @@ def test_dask_local_cluster_equals_serial_and_resumes(spec, space, tiny, serial_
     assert g.status is Status.OK and g.run.reused == (0, 1) and len(g.run.computed) == 3
     assert g.reused_states == 2 * CHUNK and g.computed_states == len(tiny) - 2 * CHUNK
     assert not parts_dir_of(out).exists()
-    assert_same_rows(read_dataset(out, spec), serial_ref)
+    dask_ds = read_dataset(out, spec)
+    assert_same_rows(dask_ds, serial_ref)
+    # the rows' hash is the same for both runs although their files differ in metadata
+    # (scheduler, workers, time stamps), and it sees a change of one row's bit
+    assert dask_ds.metadata["runner"]["scheduler"] != serial_ref.metadata["runner"]["scheduler"]
+    assert dask_ds.content_sha256() == serial_ref.content_sha256()
+    forces = serial_ref.forces.copy()
+    k = int(np.flatnonzero(np.isfinite(forces[:, 0]))[0])
+    forces[k, 0] = np.nextafter(forces[k, 0], np.inf)
+    assert replace(serial_ref, forces=forces).content_sha256() != serial_ref.content_sha256()
+    codes = serial_ref.codes.copy()
+    codes[0] = (codes[0] + 1) % len(STATUS_CODES)
+    assert replace(serial_ref, codes=codes).content_sha256() != serial_ref.content_sha256()
 
 
 class CountingModel(dsmod.ReynoldsForceModel):

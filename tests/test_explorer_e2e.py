@@ -159,12 +159,20 @@ def test_browser_drives_the_server(app):
             pads2 = page2.evaluate(JS_PROPS, "/thrust/direct/pads")
             pads1 = page.evaluate(JS_PROPS, "/thrust/direct/pads")
 
-            # load slider of tab 1 through the keyboard, found by its accessible name
+            # load slider of tab 1 through the keyboard, found by its accessible name; the
+            # arrow keys move the slider, not the camera (viser's keyboard camera controls
+            # turn the view while an arrow key is held, without the explorer's page script)
+            _wait(lambda: _camera_still(s1.client), "the camera to settle")
+            cam0 = s1.client.camera
+            pose0 = np.concatenate([cam0.position, cam0.look_at])
             applied = s1.applied
             slider = page.get_by_role("slider", name="Axial load (kN)", exact=True)
             slider.focus()
-            for _ in range(LOAD_STEPS):
+            for _ in range(LOAD_STEPS - 1):
                 slider.press("ArrowLeft")
+            page.keyboard.down("ArrowLeft")  # the last step held for a second, as a user may
+            time.sleep(1.0)
+            page.keyboard.up("ArrowLeft")
             target = -float(LOAD_STEPS)
             # on a loaded machine the panel may re-render while the keys go in (focus or a
             # key lost): more key presses, each step still from the page to the server
@@ -176,6 +184,10 @@ def test_browser_drives_the_server(app):
                     slider.focus()
                     slider.press("ArrowLeft" if before > target else "ArrowRight")
             assert s1.load_kn == target, "the slider value never reached the server"
+            time.sleep(1.0)  # a camera the keys had turned would be reported by now
+            cam1 = s1.client.camera
+            moved = np.abs(np.concatenate([cam1.position, cam1.look_at]) - pose0).max()
+            assert moved < 1e-9, f"the arrow keys on the slider moved the camera by {moved:.3g} m"
             # the Reynolds point of the target (an intermediate load's Reynolds point and
             # the target's surrogate preview may come first: the tab is then still busy)
             _wait(

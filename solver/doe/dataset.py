@@ -114,6 +114,21 @@ class Dataset:
         return {str(s): int(np.count_nonzero(self.codes == STATUS_CODES.index(s)))
                 for s in ROW_STATUSES}  # fmt: skip
 
+    def content_sha256(self) -> str:
+        """sha256 (hex) of the rows alone: states, speeds, forces, status codes, films,
+        design indices (each as little-endian C-ordered bytes, with its dtype and shape) and
+        the design part names. Unlike the file's hash it leaves out the metadata (time
+        stamps, wall times, paths), so the same design, seed and solver give the same hash on
+        every regeneration, serial or on Dask."""
+        h = hashlib.sha256()
+        for name in ("states", "speed_rad_s", "forces", "codes", "min_film_m", "design"):
+            a = np.ascontiguousarray(getattr(self, name))
+            a = a.astype(a.dtype.newbyteorder("<"), copy=False)
+            h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
+            h.update(a.tobytes())
+        h.update("\n".join(self.design_names).encode())
+        return h.hexdigest()
+
     def inputs(self, *, speed: bool = False) -> np.ndarray:
         """(N, 6) states, or (N, 7) with the speed (rad/s) appended."""
         return np.column_stack([self.states, self.speed_rad_s]) if speed else self.states

@@ -580,6 +580,8 @@ class AnnForceModel:
         object.__setattr__(self, "_ginv", ginv)
         gsat = np.concatenate([st.gate_saturation for st in self.stages])
         object.__setattr__(self, "_gsat", gsat if (gsat > 0).any() else None)
+        object.__setattr__(self, "_sat_cols", np.flatnonzero(gsat > 0))
+        object.__setattr__(self, "_sat_k", gsat[gsat > 0])
         object.__setattr__(self, "_fused", self._fuse(d))
         object.__setattr__(self, "_tangent", self._tangent_layers(d))
         span = self.x_hi - self.x_lo
@@ -795,14 +797,21 @@ class AnnForceModel:
         O = np.concatenate(outs, axis=1).reshape(n, z.shape[1], len(LEARNT))
         return np.einsum("nb,nbk->nk", z, O)
 
-    def _gates(self, fg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """The gate multipliers ``z`` (..., G) of the gate features ``fg`` (..., G) and
-        ``∂z/∂f`` (None: the linear gates' ``1/a``)."""
-        u = fg * self._ginv
+    def _gates(self, fg: np.ndarray, slope: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """The gate multipliers ``z`` (..., G) of the gate features ``fg`` (..., G) and, with
+        ``slope``, ``∂z/∂f`` (None: the linear gates' ``1/a``); :func:`gate_multipliers`
+        on the saturating columns only (the hot path of one state: no masks)."""
+        z = fg * self._ginv
         if self._gsat is None:
-            return u, None
-        z, dz = gate_multipliers(u, self._gsat)
-        return z, dz * self._ginv
+            return z, None
+        i, k = self._sat_cols, self._sat_k
+        ku = z[..., i] * k
+        z[..., i] = np.arcsinh(ku) / k
+        if not slope:
+            return z, None
+        dz = np.array(np.broadcast_to(self._ginv, z.shape))
+        dz[..., i] /= np.sqrt(1.0 + ku * ku)
+        return z, dz
 
     def _combine_jacobian(self, f: np.ndarray, outs, jacs) -> tuple[np.ndarray, np.ndarray]:
         """``g`` (N, 4) and ``∂g/∂f`` (N, 4, d) from the nets' outputs and their Jacobians
@@ -810,7 +819,7 @@ class AnnForceModel:
         n, d = f.shape
         z = np.empty((n, 1 + self._gidx.size))
         z[:, 0] = 1.0
-        z[:, 1:], dz = self._gates(f[:, self._gidx])
+        z[:, 1:], dz = self._gates(f[:, self._gidx], slope=True)
         dz = np.broadcast_to(self._ginv, (n, self._gidx.size)) if dz is None else dz
         O = np.concatenate(outs, axis=1).reshape(n, z.shape[1], len(LEARNT))
         JO = np.concatenate(jacs, axis=1).reshape(n, z.shape[1], len(LEARNT), d)

@@ -731,6 +731,7 @@ def train_from_dataset(
         {
             "path": str(p),
             "sha256": file_sha256(p),
+            "data_sha256": ds.content_sha256(),
             "rows": len(ds),
             "training_rows": int(np.isfinite(pt[1]).all(axis=1).sum()),
             "film_rows": int(np.isfinite(pt[2]).sum()),
