@@ -152,11 +152,7 @@ JS_RENDER_WINDOW = """(ms) => new Promise(res => {
 
 
 def _wait(pred, what: str, timeout: float = TIMEOUT_S) -> None:
-    t_end = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > t_end:
-            raise TimeoutError(f"{what} after {timeout:g} s")
-        time.sleep(0.005)
+    headless.wait_until(pred, what, timeout, poll_s=0.005)
 
 
 def _median(xs: list[float]) -> float:

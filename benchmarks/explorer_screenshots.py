@@ -1,12 +1,12 @@
 """Screenshots of the explorer in headless Chromium (docs/explorer.md, "Screenshots").
 
-    python benchmarks/explorer_screenshots.py [--out docs/figures]
+    python benchmarks/explorer_screenshots.py [--out docs/figures] [--width 1600 --height 1000]
 
 Starts the explorer on the shipped W501D (no start-up sweeps), and through the page:
 the thrust bearing view at −200 kN (``explorer_bearing_m200.png``); a 1 s similarity
 simulation with a 20 kN, 25 Hz axial sine and the unbalances, its orbit trails in the
 machine view (``explorer_simulation_orbits.png``) and its labelled spectrum of y_collar
-(``explorer_simulation_spectrum.png``). Software WebGL (SwiftShader), 1400 × 900.
+(``explorer_simulation_spectrum.png``). Software WebGL (SwiftShader), 1600 × 1000.
 """
 
 from __future__ import annotations
@@ -25,17 +25,7 @@ DEADLINE_S = 300.0
 
 
 def _wait(pred, what: str, timeout: float = DEADLINE_S) -> None:
-    t_end = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > t_end:
-            raise SystemExit(f"timed out after {timeout:g} s waiting for {what}")
-        time.sleep(0.2)
-
-
-def _fill(page, label: str, value: str) -> None:
-    box = page.get_by_label(label, exact=True)
-    box.fill(value)
-    box.press("Enter")
+    headless.wait_until(pred, what, timeout, poll_s=0.2)
 
 
 def _dismiss_webgl_notice(page) -> None:
@@ -52,6 +42,8 @@ def _dismiss_webgl_notice(page) -> None:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
+    ap.add_argument("--width", type=int, default=1600)
+    ap.add_argument("--height", type=int, default=1000)
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
@@ -63,7 +55,7 @@ def main(argv=None) -> None:
                       sweep_points=0, campbell_speeds=0)  # fmt: skip
     try:
         with sync_playwright() as pw:
-            ctx, page = headless.launch(pw, {"width": 1400, "height": 900})
+            ctx, page = headless.launch(pw, {"width": args.width, "height": args.height})
             ctx.set_default_timeout(DEADLINE_S * 1e3)
             page.goto(app.url)
             s = app.wait_session(timeout=DEADLINE_S)
@@ -80,9 +72,9 @@ def main(argv=None) -> None:
             )
             page.get_by_role("combobox", name="Simulation force model", exact=True).click()
             page.get_by_role("option", name="Similarity", exact=True).click()
-            _fill(page, "Duration (s)", "1")
-            _fill(page, "Axial sine amplitude (kN)", "20")
-            _fill(page, "Axial sine frequency (Hz)", "25")
+            headless.fill(page, "Duration (s)", "1")
+            headless.fill(page, "Axial sine amplitude (kN)", "20")
+            headless.fill(page, "Axial sine frequency (Hz)", "25")
             page.get_by_role("button", name="Machine view", exact=True).click()
             page.get_by_role("button", name="Simulate", exact=True).click()
             _wait(lambda: "run 1: ok" in page.evaluate("() => document.body.innerText"), "the run")

@@ -14,6 +14,7 @@ side: where a load change and a frame spend their time").
 from __future__ import annotations
 
 import tempfile
+import time
 from pathlib import Path
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -55,3 +56,20 @@ def launch(pw, viewport: dict | None = None, software_compositing: bool = False)
     )
     page = ctx.pages[0] if ctx.pages else ctx.new_page()
     return ctx, page
+
+
+def wait_until(pred, what: str, timeout: float, poll_s: float = 0.1) -> None:
+    """Poll ``pred()`` every ``poll_s`` until it is true; :class:`TimeoutError` naming
+    ``what`` after ``timeout`` seconds (generous limits: the tests run on busy machines)."""
+    t_end = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > t_end:
+            raise TimeoutError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(poll_s)
+
+
+def fill(page, label: str, value: str) -> None:
+    """Type ``value`` into the page's input labelled ``label`` and press Enter."""
+    box = page.get_by_label(label, exact=True)
+    box.fill(value)
+    box.press("Enter")

@@ -23,6 +23,7 @@ from solver.cli.main import main
 from solver.doe import (
     DESIGN_KINDS,
     Chunk,
+    Dataset,
     DatasetError,
     DesignSpace,
     RunnerError,
@@ -74,7 +75,7 @@ def serial_ref(spec, space, tiny, tmp_path_factory):
 
 
 def assert_same_rows(a, b):
-    for name in ("states", "speed_rad_s", "forces", "codes", "min_film_m", "design"):
+    for name in Dataset.ROW_FIELDS:
         x, y = getattr(a, name), getattr(b, name)
         assert x.dtype == y.dtype and x.shape == y.shape, name
         assert np.array_equal(x, y, equal_nan=True), name  # bit for bit (NaN where failed)

@@ -52,11 +52,7 @@ JS_TEXT = "() => document.body.innerText"
 
 
 def _wait(pred, what: str, timeout: float = DEADLINE_S) -> None:
-    t_end = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > t_end:
-            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
-        time.sleep(0.1)
+    headless.wait_until(pred, what, timeout, poll_s=0.1)
 
 
 def _animates_in(page) -> bool:

@@ -55,17 +55,7 @@ JS_PROGRESS = """() => Array.from(document.querySelectorAll('[role=progressbar]'
 
 
 def _wait(pred, what: str, timeout: float = DEADLINE_S) -> None:
-    t_end = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > t_end:
-            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
-        time.sleep(0.1)
-
-
-def _fill(page, label: str, value: str) -> None:
-    box = page.get_by_label(label, exact=True)
-    box.fill(value)
-    box.press("Enter")
+    headless.wait_until(pred, what, timeout, poll_s=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -112,10 +102,10 @@ def test_simulation_through_the_page(app, tmp_path):
             page.get_by_role("combobox", name="Simulation force model", exact=True).click()
             page.get_by_role("option", name="Linear", exact=True).click()
             _wait(lambda: sim.settings.force_model == "linear", "the force model on the server")
-            _fill(page, "Duration (s)", f"{DURATION_S:g}")
-            _fill(page, "Axial sine amplitude (kN)", f"{SINE_KN:g}")
-            _fill(page, "Axial sine frequency (Hz)", f"{SINE_HZ:g}")
-            _fill(page, "Excitations start (s)", "0.02")
+            headless.fill(page, "Duration (s)", f"{DURATION_S:g}")
+            headless.fill(page, "Axial sine amplitude (kN)", f"{SINE_KN:g}")
+            headless.fill(page, "Axial sine frequency (Hz)", f"{SINE_HZ:g}")
+            headless.fill(page, "Excitations start (s)", "0.02")
             _wait(
                 lambda: (
                     (sim.settings.duration_s, sim.settings.axial_sine_n, sim.settings.start_s)

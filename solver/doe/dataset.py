@@ -97,6 +97,9 @@ class Dataset:
     design_names: tuple[str, ...]
     metadata: Mapping[str, Any]
 
+    # the per-row arrays (N leading), in file order
+    ROW_FIELDS = ("states", "speed_rad_s", "forces", "codes", "min_film_m", "design")
+
     def __len__(self) -> int:
         return self.states.shape[0]
 
@@ -121,7 +124,7 @@ class Dataset:
         stamps, wall times, paths), so the same design, seed and solver give the same hash on
         every regeneration, serial or on Dask."""
         h = hashlib.sha256()
-        for name in ("states", "speed_rad_s", "forces", "codes", "min_film_m", "design"):
+        for name in self.ROW_FIELDS:
             a = np.ascontiguousarray(getattr(self, name))
             a = a.astype(a.dtype.newbyteorder("<"), copy=False)
             h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
@@ -135,11 +138,7 @@ class Dataset:
 
     def rows(self, mask) -> Dataset:
         """The dataset restricted to ``mask`` (bool (N,) or indices)."""
-        return replace(
-            self, states=self.states[mask], speed_rad_s=self.speed_rad_s[mask],
-            forces=self.forces[mask], codes=self.codes[mask], min_film_m=self.min_film_m[mask],
-            design=self.design[mask],
-        )  # fmt: skip
+        return replace(self, **{k: getattr(self, k)[mask] for k in self.ROW_FIELDS})
 
     def training(self) -> Dataset:
         """The rows a surrogate may learn from: status ``ok`` (FAILED and outside-domain
