@@ -8,7 +8,8 @@ states, with and without the analytic Jacobian, and of the bare fused numpy forw
 one state; wall time and CPU time (``time.process_time``; the machines are shared).
 Targets (issue 10): <= 50 µs per single state, <= 2 µs per state in batches of 10 000;
 one state with the Jacobian (the implicit integrators' call, every other step) <= 60 µs
-(the fused forward-mode path, :meth:`AnnForceModel._one_jacobian`). ``--baseline OLD.py``
+(the compiled kernel, :func:`solver.forces._ann_kernel.evaluate_states`, once numba's
+cache is warm; ``--numpy`` times the numpy paths, the fallback). ``--baseline OLD.py``
 times a copy of an earlier ``solver/forces/ann.py`` (its ``evaluate``) in the same run,
 interleaved, for a before/after ratio on a shared machine.
 
@@ -41,6 +42,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from solver.cli.common import format_table  # noqa: E402
+from solver.forces import ann  # noqa: E402
 from solver.forces.ann import load  # noqa: E402
 from solver.paths import default_model_path  # noqa: E402
 from solver.thrust import load_thrust_bearing  # noqa: E402
@@ -262,7 +264,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--statics", action="store_true", help="S-curve and axial frequency against Reynolds"
     )
+    p.add_argument(
+        "--numpy", action="store_true", help="time the numpy paths (the kernels' fallback)"
+    )
     args = p.parse_args(argv)
+    if args.numpy:
+        ann.use_compiled(False)
+    else:
+        ann.precompile()  # compiled or loaded from numba's cache before the timings
     spec = load_thrust_bearing(args.model / "thrust_bearing.toml")
     model = load(spec, path=args.path)
     speed = model.domain.speed_min_rad_s
@@ -273,7 +282,8 @@ def main(argv: list[str] | None = None) -> int:
     n_par = sum(st.network.n_parameters for st in model.stages)
     print(
         f"ann {arch} ({n_par} parameters), {model.output_transform} outputs; "
-        f"load {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
+        f"load {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
+        f"{'numpy paths' if args.numpy else 'compiled kernels'}"
     )
     if not args.no_cost:
         print(

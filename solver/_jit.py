@@ -57,7 +57,7 @@ STAMP_NAME = "ssv-jit-stamp.json"
 LOCK_NAME = "ssv-jit.lock"
 KERNEL_SOURCES = ("solver/thrust/reynolds.py", "solver/thrust/pad.py",
                   "solver/forces/_similarity_kernel.py",
-                  "solver/forces/_interp_kernel.py")  # fmt: skip
+                  "solver/forces/_interp_kernel.py", "solver/forces/_ann_kernel.py")  # fmt: skip
 
 _state: dict = {"mode": None, "warm_ok": False, "child": None, "ensured": False}
 _lock = threading.Lock()
@@ -133,7 +133,7 @@ def loaded() -> bool:
     """Whether the main pad kernel is compiled or loaded in this process."""
     from solver.thrust import pad
 
-    return bool(pad._newton_kernel.signatures)
+    return bool(pad._newton_kernel.overloads)  # (not .signatures: 18 µs a call, this 0.2)
 
 
 @contextlib.contextmanager
@@ -212,7 +212,9 @@ class KernelSwitch:
     units (pads or states) while :func:`warm_in_background`'s process fills the cache, or a
     daemon thread runs :meth:`precompile` where no process can start; larger calls wait
     for the kernel. ``ready`` and ``warm`` are the kernel module's "loaded in this
-    process" test and its compile-or-load call."""
+    process" test (it runs at every call: a dispatcher's ``overloads``, not its
+    ``signatures`` property, which costs 18 µs on the 2.0 GHz machines) and its
+    compile-or-load call."""
 
     def __init__(self, name: str, ready, warm) -> None:
         self.name = name
@@ -321,7 +323,8 @@ def wait(timeout_s: float | None = None) -> bool:
 
 
 KERNEL_MODULES = ("solver.thrust.reynolds", "solver.thrust.pad",
-                  "solver.forces._similarity_kernel", "solver.forces._interp_kernel")  # fmt: skip
+                  "solver.forces._similarity_kernel", "solver.forces._interp_kernel",
+                  "solver.forces._ann_kernel")  # fmt: skip
 
 
 def _clear_cache() -> int:
@@ -373,6 +376,9 @@ def warm() -> dict[str, float]:
         from solver.forces import interpolator  # its kernel: solver.forces._interp_kernel
 
         times["interpolator kernel"] = interpolator.precompile()
+        from solver.forces import ann  # its kernels: solver.forces._ann_kernel
+
+        times["ann kernels"] = ann.precompile()
     finally:
         _state["mode"] = prev
     d = cache_dir()

@@ -11,6 +11,20 @@ from solver.model.rotor import load_rotor
 STEEL = {"E": 2.1e11, "G": 2.1e11 / 2.6, "rho": 7800.0}
 
 
+def evaluation_paths(module):
+    """A fixture running a test on each evaluation path of a force model with a compiled
+    kernel (``module.use_compiled``: "compiled", then "numpy"); the choice is restored."""
+
+    @pytest.fixture(params=["compiled", "numpy"])
+    def path(request):
+        previous = module._SWITCH.flag
+        module.use_compiled(request.param == "compiled")
+        yield request.param
+        module.use_compiled(previous)
+
+    return path
+
+
 def beam_toml(
     n_el: int,
     L: float,

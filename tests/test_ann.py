@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import evaluation_paths
 
 from solver.cli.main import main as ssv
 from solver.doe.dataset import Dataset, file_sha256, read_dataset, solver_settings, write_dataset
@@ -92,6 +93,19 @@ def random_model(transform="asinh", hidden=(7, 5), speed_input=False, seeds=(0, 
     dom = BarrelDomain.of(SPEC, speed_min_rad_s=lo, speed_max_rad_s=hi)
     return AnnForceModel(tuple(stages), COORDS, x_lo, x_hi, dom, SPEC.failure_film_m,
                          transform, [3e4, 700, 700])  # fmt: skip
+
+
+path = evaluation_paths(ann)  # a test with this fixture runs on each evaluation path
+
+
+@pytest.fixture
+def numpy_path():
+    """The numpy paths only (the fused forward mode and the per-net reverse sweeps, which
+    the compiled kernel would otherwise replace)."""
+    previous = ann._SWITCH.flag
+    ann.use_compiled(False)
+    yield
+    ann.use_compiled(previous)
 
 
 def inside_states(n, seed=1, frac=0.6):
@@ -216,7 +230,7 @@ def test_saturating_rate_gates_keep_the_damping_at_rest_and_change_the_motion():
 
 
 @pytest.mark.parametrize("saturation", [0.0, 6.0])
-def test_fused_single_state_net_equals_the_per_net_path(monkeypatch, saturation):
+def test_fused_single_state_net_equals_the_per_net_path(monkeypatch, numpy_path, saturation):
     m = random_model(saturation=saturation)
     assert m.fused is not None
     assert m.fused.n_inputs == 6 and m.fused.n_outputs == 4 * (1 + 2 + 3)  # line, 2 + 3 gates
@@ -254,7 +268,86 @@ def test_fused_single_state_net_equals_the_per_net_path(monkeypatch, saturation)
     "transform,speed_input,saturation",
     [("asinh", False, 0.0), ("linear", True, 0.0), ("asinh", False, 6.0)],
 )
-def test_analytic_jacobian_equals_finite_differences(transform, speed_input, saturation):
+def test_compiled_kernel_equals_the_numpy_paths(transform, speed_input, saturation):
+    """The compiled evaluation (``_ann_kernel.evaluate_states``: domain test, film
+    coordinates, the fused net block by block in forward mode, gates, transform, learnt
+    film) gives the numpy paths' forces, films, Jacobians, codes and messages (states
+    inside, outside every limit and film failures; batches and single states), and its
+    float32 batches (the rational ``tanh``) numpy's float32 batches within 2e-6."""
+    m = random_model(transform, speed_input=speed_input, saturation=saturation, film_bias=0.0)
+    w = 1.05 * SPEED if speed_input else SPEED
+    rng = np.random.default_rng(21)
+    q = np.vstack([inside_states(150, seed=22, frac=0.95),
+                   rng.uniform(-1.1, 1.1, (60, 6)) * BOX])  # fmt: skip
+    out = {}
+    previous = ann._SWITCH.flag
+    try:
+        for flag in (True, False):
+            ann.use_compiled(flag)
+            out[flag] = (m.evaluate(q, w, jacobian=True), m.evaluate(q, w),
+                         [m.evaluate(q[i], w, jacobian=True) for i in range(0, len(q), 5)],
+                         [m.evaluate(q[i], w) for i in range(0, len(q), 5)])  # fmt: skip
+        ann.use_compiled(True)
+        big = inside_states(1500, seed=23, frac=0.95)
+        fast = m.evaluate(big, w)
+        ann.use_compiled(False)
+        slow = m.evaluate(big, w)
+    finally:
+        ann.use_compiled(previous)
+    (cj, c, cj1, c1), (pj, p, pj1, p1) = out[True], out[False]
+    assert set(cj.codes) == {OK, OUTSIDE, FILM}  # every kind of row is compared
+    assert cj.messages == pj.messages == c.messages == p.messages
+    np.testing.assert_array_equal(cj.codes, pj.codes)
+    np.testing.assert_array_equal(c.codes, p.codes)
+    np.testing.assert_allclose(cj.forces, pj.forces, rtol=1e-12, equal_nan=True)
+    np.testing.assert_allclose(c.forces, p.forces, rtol=1e-12, equal_nan=True)
+    np.testing.assert_allclose(cj.min_film_m, pj.min_film_m, rtol=1e-12, equal_nan=True)
+    ok = cj.ok
+    scale = np.abs(pj.jacobian[ok]).max(axis=2, keepdims=True)
+    assert (np.abs(cj.jacobian[ok] - pj.jacobian[ok]) <= 1e-10 * scale).all()
+    assert np.isnan(cj.jacobian[~ok]).all() and np.isnan(pj.jacobian[~ok]).all()
+    for a, b, a1, b1 in zip(cj1, pj1, c1, p1, strict=True):
+        assert a.messages == b.messages == a1.messages == b1.messages
+        np.testing.assert_allclose(a.forces, b.forces, rtol=1e-12, equal_nan=True)
+        np.testing.assert_allclose(a1.forces, b1.forces, rtol=1e-12, equal_nan=True)
+        top = np.nanmax(np.abs(b.jacobian), initial=0.0)
+        np.testing.assert_allclose(a.jacobian, b.jacobian, rtol=1e-10, atol=1e-12 * top,
+                                   equal_nan=True)  # fmt: skip
+    np.testing.assert_array_equal(fast.codes, slow.codes)
+    ok = fast.ok
+    dev = np.abs(fast.forces[ok] - slow.forces[ok]) / (
+        np.abs(slow.forces[ok]) + 1e-3 * np.abs(slow.forces[ok]).max(axis=0)
+    )
+    assert 0 < dev.max() < 2e-6, dev.max()  # another float32 tanh, not another answer
+
+
+def test_rational_tanh_is_accurate():
+    """The compiled batches' ``tanh`` (``_ann_kernel.TANH_P / TANH_Q``): within 2.1e-8
+    relative of ``tanh`` in float64 on 2e6 points of [−12, 12] (odd, |t| ≤ 1), and the
+    float32 bias-and-tanh pass within 3.2e-7 relative of ``tanh(a + b)``."""
+    from solver.forces import _ann_kernel as k
+
+    x = np.linspace(-12.0, 12.0, 2_000_001)
+    t = np.array([k.tanh_rational(v) for v in x[::97]])
+    ref = np.tanh(x[::97])
+    rel = np.abs(t - ref) / np.maximum(np.abs(ref), 1e-300)
+    assert rel.max() <= 2.1e-8, rel.max()
+    assert (np.abs(t) <= 1.0).all()
+    np.testing.assert_array_equal(t, -np.array([k.tanh_rational(-v) for v in x[::97]]))
+    rng = np.random.default_rng(3)
+    a = (rng.normal(0.0, 4.0, (2000, 37))).astype(np.float32)
+    b = rng.normal(0.0, 1.0, 37).astype(np.float32)
+    ref = np.tanh(a.astype(float) + b.astype(float))
+    k.bias_tanh32(a, b)
+    rel = np.abs(a.astype(float) - ref) / np.abs(ref)
+    assert a.dtype == np.float32 and rel.max() <= 3.2e-7, rel.max()
+
+
+@pytest.mark.parametrize(
+    "transform,speed_input,saturation",
+    [("asinh", False, 0.0), ("linear", True, 0.0), ("asinh", False, 6.0)],
+)
+def test_analytic_jacobian_equals_finite_differences(path, transform, speed_input, saturation):
     m = random_model(transform, speed_input=speed_input, saturation=saturation)
     assert m.analytic_jacobian
     q = inside_states(8, seed=4)
@@ -338,7 +431,7 @@ def _with_box(m, lo, hi):
                          m.output_transform, m.output_scale)  # fmt: skip
 
 
-def test_domain_flags_training_ranges_barrel_and_speed():
+def test_domain_flags_training_ranges_barrel_and_speed(path):
     m = random_model()
     narrow = _with_box(m, m.x_lo * 0.5, m.x_hi * 0.5)
     q = np.array(
@@ -384,9 +477,18 @@ def test_fast_domain_path_agrees_with_the_full_checks():
     inside = q[ref == OK]
     assert m._inside(inside, SPEED) and not m._inside(q, SPEED)
     assert not m._inside(inside[:1], 1.01 * SPEED)
+    # the compiled kernel's own domain test (batch and one by one), against the same codes
+    previous = ann._SWITCH.flag
+    try:
+        ann.use_compiled(True)
+        np.testing.assert_array_equal(m.evaluate(q, SPEED).codes, ref)
+        one = np.array([m.evaluate(q[i], SPEED).codes[0] for i in range(0, len(q), 7)])
+        np.testing.assert_array_equal(one, ref[::7])
+    finally:
+        ann.use_compiled(previous)
 
 
-def test_learnt_film_at_or_below_the_failure_film_is_a_film_failure():
+def test_learnt_film_at_or_below_the_failure_film_is_a_film_failure(path):
     # the film output g₄ = ln(h/h_fail): a net whose film output sits near 0 fails some
     # states; exactly those with h <= h_fail, with NaN forces and the film reported
     m = random_model(film_bias=0.0)
@@ -510,7 +612,7 @@ def test_shipped_net_matches_fresh_reynolds_states():
     assert abs(-fb.jacobian[i, 0, 0] / k_ref - 1) < 0.03
 
 
-def test_shipped_net_single_state_jacobian_equals_finite_differences(monkeypatch):
+def test_shipped_net_single_state_jacobian_equals_finite_differences(monkeypatch, path):
     """The single-state forward-mode Jacobian (the integrators' call: one state, every
     other step) of the shipped net against central differences of its forces, which
     converge as step² (a dropped product-rule or chain-rule term is off by O(1)), and

@@ -161,7 +161,7 @@ def test_background_precompile_fills_a_cold_cache_while_numpy_answers(tmp_path):
     assert np.isclose(r["compiled_fy"], ref.fy_n, rtol=1e-9)
 
 
-@pytest.mark.parametrize("module, small", [("similarity", 29), ("interpolator", 1)])
+@pytest.mark.parametrize("module, small", [("similarity", 29), ("interpolator", 1), ("ann", 1)])
 def test_kernel_switch_follows_the_jit_mode_and_small_calls_never_wait(monkeypatch, module,
                                                                        small):  # fmt: skip
     """:class:`solver._jit.KernelSwitch` of each force model with a compiled kernel:

@@ -10,6 +10,7 @@ import shutil
 
 import numpy as np
 import pytest
+from conftest import evaluation_paths
 
 from solver._blas import single_thread_blas
 from solver.forces import ForceModel, fd_jacobian, fd_steps, make_force_model
@@ -35,13 +36,7 @@ def shipped(spec):
     return load(spec)
 
 
-@pytest.fixture(params=["compiled", "numpy"])
-def path(request):
-    """Run a test on each evaluation path (``sim.use_compiled``); the mode is restored."""
-    previous = sim._SWITCH.flag
-    sim.use_compiled(request.param == "compiled")
-    yield request.param
-    sim.use_compiled(previous)
+path = evaluation_paths(sim)  # a test with this fixture runs on each evaluation path
 
 
 def _solve(spec, side, planes, omega):

@@ -49,6 +49,18 @@ states the same, all their rows in one product per layer); for larger batches, t
 accumulation ``∂o/∂f = W_L D_{L−1} … D₁ W₁`` (``D_k = diag(1 − a_k²)``) of each net; then
 the gates' product rule and ``w``'s chain rule.
 
+Compiled path (:func:`use_compiled`, the default once numba's cache is warm, the same
+mechanism as the interpolator's and the similarity model's): one state, batches of fewer
+than :data:`FLOAT32_ROWS` states and every call with the Jacobian run
+:func:`solver.forces._ann_kernel.evaluate_states` — the whole model (domain test, film
+coordinates, the fused net block by block in float64, forward mode for the Jacobian,
+gates, transform, learnt film) in one loop over the states, the numpy paths' numbers to
+~1e-14 (a test) at 3.3x (one state) and 4x (with the Jacobian) less cost; the float32
+batches keep their BLAS products with the compiled bias-and-``tanh`` pass
+(:func:`solver.forces._ann_kernel.bias_tanh32`, a rational ``tanh``). The numpy paths
+above are the fallback while the kernels compile (``SSV_JIT=auto``) or with
+``use_compiled(False)``.
+
 Files (``docs/ann.md``): ``NAME.npz`` holds ``line_W0, line_b0, …, static_W0, …,
 rate_W0, …`` (float64, ``W_k`` of shape (out, in), torch's layout); the sidecar
 ``NAME.json`` holds the ranges, the gates, the architectures, the trained speed(s), the
@@ -75,9 +87,20 @@ from typing import Any
 
 import numpy as np
 
+from solver import _jit
 from solver._blas import single_thread_blas
 from solver.collar import FORCE_UNITS, FORCES, STATE, as_states
-from solver.forces.base import FILM, OK, OUTSIDE, BarrelDomain, ForceBatch
+from solver.forces import _ann_kernel as kernel
+from solver.forces.base import (
+    BOUND_RTOL,
+    FILM,
+    OK,
+    OUTSIDE,
+    SPEED_RTOL,
+    BarrelDomain,
+    ForceBatch,
+    kernel_outputs,
+)
 
 FORMAT = "ssv-ann"
 VERSION = 2  #: 2: line, static and rate nets, the learnt film (1: one net)
@@ -99,6 +122,9 @@ PIN_BLAS_ROWS = 64
 #: few states) run the nets in float32 (the gates, the film coordinates and the output
 #: transform stay float64): 2x faster on 10 000 states.
 FLOAT32_ROWS = 1024
+#: The float32 batches run in chunks of this many rows (a chunk's activations, 2048 x 60
+#: floats, stay in the L2 cache: 10 000 states 22 % faster than in one piece).
+FLOAT32_CHUNK = 2048
 #: Batches with the Jacobian of fewer rows than this go through the fused net in forward
 #: mode like one state (:meth:`AnnForceModel._small_jacobian`: the per-net reverse sweeps'
 #: fixed cost dominates there); larger ones through each net's reverse sweep.
@@ -109,6 +135,35 @@ RANGE_RTOL = 1e-9
 #: The pre-activation of the constant unit of the single-state Jacobian's layers:
 #: ``tanh(40.0) == 1.0`` exactly in float64 (:meth:`AnnForceModel._tangent_layers`).
 ONE_Z = 40.0
+
+
+# ------------------------------------------------------------------ compiled or numpy path
+_SWITCH = _jit.KernelSwitch(
+    "ann", lambda: bool(kernel.evaluate_states.overloads), kernel.warm
+)  # the path choice (solver._jit)
+
+
+def use_compiled(flag: bool | None = True) -> None:
+    """Choose how :meth:`AnnForceModel.evaluate` computes (the same answers to rounding;
+    the float32 batches' ``tanh`` to 2e-8; docs/ann.md, "Cost"):
+
+    - ``True``: the compiled kernels (:mod:`solver.forces._ann_kernel`: one state, small
+      batches and every Jacobian through :func:`~solver.forces._ann_kernel.evaluate_states`,
+      the float32 batches' ``tanh`` through
+      :func:`~solver.forces._ann_kernel.bias_tanh32`), compiled or loaded from numba's
+      on-disk cache at the next call if they are not ready yet (blocking);
+    - ``False``: numpy only;
+    - ``None`` (the default): as :mod:`solver._jit`'s mode, the mechanism of
+      :func:`solver.forces.interpolator.use_compiled` (in ``auto``: numpy for calls of at
+      most ``_jit.NUMPY_MAX_PADS`` states until the kernels are ready)."""
+    _SWITCH.set(flag)
+
+
+# the switch's calls (solver._jit.KernelSwitch): kernel loaded here; compile or load now;
+# the path of a call
+compiled_ready = _SWITCH.ready
+precompile = _SWITCH.precompile
+_compiled_now = _SWITCH.now
 
 
 #: ``g = T(F)``: the quantity the net learns per output, and ``dF/dg`` for the Jacobian.
@@ -505,13 +560,18 @@ class Stage:
             for w, b in zip(phys.weights, phys.biases, strict=True)
         ))  # fmt: skip
 
-    def forward32(self, a: np.ndarray) -> np.ndarray:
+    def forward32(self, a: np.ndarray, fast: bool = False) -> np.ndarray:
         """The physical net on a float32 batch (N, d) → (N, m) float32: the batched path
         without Jacobian (float32 tanh and products are 2–5x faster than float64; the
-        relative difference, ~1e-6, is far below the net's error)."""
+        relative difference, ~1e-6, is far below the net's error). ``fast``: the bias and
+        ``tanh`` by the compiled :func:`solver.forces._ann_kernel.bias_tanh32` (a rational
+        ``tanh`` within 2.1e-8, ~7x faster than numpy's float32 ``tanh``)."""
         layers = self._layers32
         for wt, b in layers[:-1]:
             a = a @ wt
+            if fast:
+                kernel.bias_tanh32(a, b)
+                continue
             a += b
             np.tanh(a, out=a)
         wt, b = layers[-1]
@@ -589,6 +649,7 @@ class AnnForceModel:
         object.__setattr__(self, "_hi", self.x_hi + RANGE_RTOL * span)
         object.__setattr__(self, "_lo_list", self._lo.tolist())
         object.__setattr__(self, "_hi_list", self._hi.tolist())
+        object.__setattr__(self, "_kargs", self._kernel_arguments())
 
     def _fuse(self, d: int) -> Network | None:
         """The three nets as one block-diagonal net of the features (d) → their outputs
@@ -741,6 +802,9 @@ class AnnForceModel:
         ``∂F/∂state`` (N, 3, 6)."""
         q = as_states(states)
         n = q.shape[0]
+        compiled = self._kargs is not None and _compiled_now(n)
+        if compiled and (jacobian or n < FLOAT32_ROWS) and self._speed_inside(speed_rad_s):
+            return self._evaluate_compiled(q, speed_rad_s, jacobian)
         if n == 1 and self._fused is not None and self._inside(q, speed_rad_s):
             # one state inside the domain: the single-state budget (no per-row bookkeeping)
             x1 = self._inputs(q, speed_rad_s)[0]
@@ -761,9 +825,9 @@ class AnnForceModel:
             # (the forward-mode products of a few states, (7 N, 108) x (108, 108), do start
             # BLAS threads: 5-7x the CPU time on the shared 2-core machines)
             with single_thread_blas():
-                F, h, J = self._run(x, jacobian)
+                F, h, J = self._run(x, jacobian, compiled)
         else:
-            F, h, J = self._run(x, jacobian)
+            F, h, J = self._run(x, jacobian, compiled)
         fail = h <= self.failure_film_m
         if fail.any():
             fail &= codes == OK
@@ -781,6 +845,72 @@ class AnnForceModel:
             if J is not None:
                 J[bad] = np.nan
         return ForceBatch(F, codes, msgs, {"evaluations": n}, J, h)
+
+    def _speed_inside(self, speed_rad_s: float) -> bool:
+        """The domain's speed test (:meth:`BarrelDomain.check`); False for NaN."""
+        lo, hi = self.domain.speed_min_rad_s, self.domain.speed_max_rad_s
+        return (lo is None or speed_rad_s >= lo * (1 - SPEED_RTOL)) and (
+            hi is None or speed_rad_s <= hi * (1 + SPEED_RTOL)
+        )
+
+    def _kernel_arguments(self) -> tuple | None:
+        """The compiled kernel's constant arguments (:func:`_ann_kernel.evaluate_states`):
+        the fused net's layers transposed and flat with their diagonal blocks; None when
+        the nets are not fused (different depths: numpy only)."""
+        net = self._fused
+        if net is None:
+            return None
+        c, dom = self.coords, self.domain
+        slack = 1.0 + BOUND_RTOL
+        asinh = self.output_transform == "asinh"
+        scale = self.output_scale.tolist() if asinh else [1.0, 1.0, 1.0]
+        params = np.array([c.half_clearance_m, c.collar_radius_m, dom.half_clearance_m,
+                           dom.collar_radius_m, dom.y_max_m * slack, dom.h_min_m,
+                           dom.ydot_max_m_s * slack, dom.tilt_rate_max_rad_s * slack,
+                           self.failure_film_m, 1.0 if asinh else 0.0, *scale])  # fmt: skip
+        flat, info, blocks, off = [], [], [], 0
+        nets = [st.physical for st in self.stages]
+        for k, (w, b) in enumerate(zip(net.weights, net.biases, strict=True)):
+            flat += [w.T.ravel(), b]
+            info.append([off, off + w.size, w.shape[1], w.shape[0]])
+            off += w.size + b.size
+            if k == 0:  # the input layer reads the features of all nets: one dense block
+                blk = [[0, w.shape[1], 0, w.shape[0]]] + [[0, 0, 0, 0]] * (len(nets) - 1)
+            else:  # block diagonal: net i's units
+                ins = np.cumsum([0] + [m.weights[k].shape[1] for m in nets])
+                outs = np.cumsum([0] + [m.weights[k].shape[0] for m in nets])
+                blk = [[ins[i], ins[i + 1], outs[i], outs[i + 1]] for i in range(len(nets))]
+            blocks.append(blk)
+        return (params, self._lo.copy(), self._hi.copy(), np.concatenate(flat),
+                np.array(info, np.int64), np.array(blocks, np.int64),
+                self._gidx.astype(np.int64), self._ginv.copy(),
+                np.concatenate([st.gate_saturation for st in self.stages]))  # fmt: skip
+
+    def _evaluate_compiled(self, q: np.ndarray, speed_rad_s: float, jacobian: bool) -> ForceBatch:
+        """:meth:`evaluate` by the compiled kernel (one loop over the states, the speed
+        inside the domain); the messages of flagged rows (rare) in Python."""
+        q, F, J, h = kernel_outputs(q, jacobian)
+        n = q.shape[0]
+        codes = np.empty(n, np.int8)
+        if kernel.evaluate_states(q, float(speed_rad_s), *self._kargs, jacobian, F, J, h, codes):
+            msgs = self._messages(q, speed_rad_s, codes, h)
+        else:
+            msgs = ("",) * n
+        return ForceBatch(F, codes, msgs, {"evaluations": n}, J if jacobian else None, h)
+
+    def _messages(self, q, speed_rad_s, codes, h) -> tuple[str, ...]:
+        """The messages of the kernel's flagged rows: :meth:`check`'s for those outside,
+        the learnt film's for film failures."""
+        msgs = [""] * q.shape[0]
+        out = np.flatnonzero(codes == OUTSIDE)
+        if out.size:
+            _, text = self.check(q[out], speed_rad_s)
+            for i, m in zip(out, text, strict=True):  # "" only on a bound, to rounding
+                msgs[i] = m or "outside the domain: on a bound of the barrel (to rounding)"
+        for i in np.flatnonzero(codes == FILM):
+            msgs[i] = (f"learnt minimum film {h[i] * 1e6:.2f} µm <= "
+                       f"{self.failure_film_m * 1e6:.2f} µm (film failure)")  # fmt: skip
+        return tuple(msgs)
 
     def learnt(self, x: np.ndarray) -> np.ndarray:
         """The learnt outputs ``g`` (N, 4) of inputs x (N, d): the line net, plus the
@@ -829,14 +959,19 @@ class AnnForceModel:
             J[:, :, col] += O[:, 1 + j, :] * dz[:, j, None]
         return g, J
 
-    def _learnt(self, f: np.ndarray) -> np.ndarray:
-        if f.shape[0] >= FLOAT32_ROWS:
+    def _learnt(self, f: np.ndarray, fast: bool = False) -> np.ndarray:
+        n = f.shape[0]
+        if n >= FLOAT32_ROWS:  # float32, in chunks whose activations stay in the L2 cache
             f32 = f.astype(np.float32)
-            outs = [
-                st.forward32(f32[:, cols])
-                for st, (cols, _) in zip(self.stages, self._cols, strict=True)
-            ]
-            return self._combine(f, [o.astype(float) for o in outs])
+            g = np.empty((n, len(LEARNT)))
+            for i in range(0, n, FLOAT32_CHUNK):
+                c = slice(i, i + FLOAT32_CHUNK)
+                outs = [
+                    st.forward32(f32[c, cols], fast)
+                    for st, (cols, _) in zip(self.stages, self._cols, strict=True)
+                ]
+                g[c] = self._combine(f[c], [o.astype(float) for o in outs])
+            return g
         outs = [
             st.physical.forward(f[:, cols])
             for st, (cols, _) in zip(self.stages, self._cols, strict=True)
@@ -855,7 +990,7 @@ class AnnForceModel:
             jacs.append(Jd)
         return self._combine_jacobian(f, outs, jacs)
 
-    def _run(self, x: np.ndarray, jacobian: bool):
+    def _run(self, x: np.ndarray, jacobian: bool, fast: bool = False):
         if x.shape[0] == 1 and self._fused is not None:
             return self._run_one(x, jacobian)
         if jacobian and x.shape[0] < SMALL_JACOBIAN_ROWS and self._fused is not None:
@@ -870,7 +1005,7 @@ class AnnForceModel:
                 "nij,njk->nik", Jf[:, :3, :3], self.coords.features_jacobian(x)
             )
         else:
-            g = self._learnt(f)
+            g = self._learnt(f, fast)
         w = self.coords.weight(x[:, 0])
         G, dG = inverse_outputs(g[:, :3], self.output_transform, self.output_scale,
                                 derivative=jacobian)  # fmt: skip

@@ -178,6 +178,20 @@ class BarrelDomain:
         return codes, tuple(msgs)
 
 
+# ------------------------------------------------------------------- compiled kernels
+NO_JACOBIAN = np.empty((0, 3, 6))  #: a kernel's Jacobian output when none is asked for
+
+
+def kernel_outputs(q: np.ndarray, jacobian: bool) -> tuple[np.ndarray, ...]:
+    """The states as one compiled kernel signature takes them (C-contiguous, writeable
+    float64) and the outputs every force kernel fills: forces (N, 3), the Jacobian
+    (N, 3, 6) or :data:`NO_JACOBIAN`, the minimum films (N,)."""
+    if not (q.flags.c_contiguous and q.flags.writeable):
+        q = np.array(q, order="C")
+    n = q.shape[0]
+    return q, np.empty((n, 3)), (np.empty((n, 3, 6)) if jacobian else NO_JACOBIAN), np.empty(n)
+
+
 # -------------------------------------------------------------------- finite differences
 FD_Y_M = 0.5e-6  # m: step in y (and the collar-edge motion for tilts, FD_Y_M / R)
 FD_V_M_S = 1e-4  # m/s: step in ydot (and the collar-edge speed for tilt rates)

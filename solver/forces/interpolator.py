@@ -110,7 +110,15 @@ import numpy as np
 from solver import _jit
 from solver.collar import FORCES, STATE, as_states
 from solver.forces import _interp_kernel as kernel
-from solver.forces.base import FILM, OK, OUTSIDE, SPEED_RTOL, BarrelDomain, ForceBatch
+from solver.forces.base import (
+    FILM,
+    OK,
+    OUTSIDE,
+    SPEED_RTOL,
+    BarrelDomain,
+    ForceBatch,
+    kernel_outputs,
+)
 
 FORMAT = "ssv-interpolator"
 VERSION = 2
@@ -131,9 +139,8 @@ DAMPING_MODES = ("state", "load-path", "off")
 
 # ------------------------------------------------------------------ compiled or numpy path
 _SWITCH = _jit.KernelSwitch(
-    "interpolator", lambda: bool(kernel.evaluate_states.signatures), kernel.warm
+    "interpolator", lambda: bool(kernel.evaluate_states.overloads), kernel.warm
 )  # the path choice (solver._jit)
-_NO_JACOBIAN = np.empty((0, 3, 6))  # the kernel's Jacobian output when none is asked for
 _NO_RATES = np.zeros((1, 2, 8, 13), np.float32)  # its rate tables without damping "state"
 _NO_FIT = np.zeros((1, 4, 9))  # its C(y) spline without damping "load-path"
 _NO_ORDER = np.zeros(0, np.intp)  # its row order for small calls: as given
@@ -530,12 +537,8 @@ class InterpolatorForceModel:
     def _evaluate_compiled(self, q, speed_rad_s, jacobian) -> ForceBatch:
         """:meth:`evaluate` by the compiled kernel (one loop over the states); the messages
         of flagged rows (rare) in Python."""
-        if not (q.flags.c_contiguous and q.flags.writeable):  # one kernel signature
-            q = np.array(q, order="C")
+        q, F, J, hmin = kernel_outputs(q, jacobian)
         n = q.shape[0]
-        F = np.empty((n, 3))
-        J = np.empty((n, 3, 6)) if jacobian else _NO_JACOBIAN
-        hmin = np.empty(n)
         codes = np.empty(n, np.int8)
         order = self._slab_order(q) if n >= SORT_MIN_STATES else _NO_ORDER
         if kernel.evaluate_states(q, order, *self._kernel_args, jacobian, F, J, hmin, codes):

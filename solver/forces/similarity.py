@@ -82,13 +82,21 @@ from solver.forces._similarity_table import (
     load_scale,
     start_tilt_min_film,
 )
-from solver.forces.base import FILM, NOT_CONVERGED, OK, OUTSIDE, BarrelDomain, ForceBatch
+from solver.forces.base import (
+    FILM,
+    NOT_CONVERGED,
+    OK,
+    OUTSIDE,
+    BarrelDomain,
+    ForceBatch,
+    kernel_outputs,
+)
 from solver.thrust import film
 from solver.thrust.pad import H_FLOOR_FRACTION
 
 # ------------------------------------------------------------------ compiled or numpy path
 _SWITCH = _jit.KernelSwitch(
-    "similarity", lambda: bool(_kernel.evaluate_states.signatures), _kernel.warm
+    "similarity", lambda: bool(_kernel.evaluate_states.overloads), _kernel.warm
 )  # the path choice (solver._jit)
 
 
@@ -114,9 +122,6 @@ def use_compiled(flag: bool | None = True) -> None:
 compiled_ready = _SWITCH.ready
 precompile = _SWITCH.precompile
 _compiled_now = _SWITCH.now
-
-
-_NO_JACOBIAN = np.empty((0, 3, 6))  # the kernel's Jacobian output when none is asked for
 
 
 class SimilarityError(ValueError):
@@ -375,13 +380,9 @@ class SimilarityForceModel:
 
     def _evaluate_compiled(self, q, speed: float, jacobian: bool) -> ForceBatch:
         """:meth:`evaluate` by the fused kernel; the status messages (rare) in Python."""
-        if not (q.flags.c_contiguous and q.flags.writeable):  # one kernel signature
-            q = np.array(q, order="C")
+        q, F, J, hmin = kernel_outputs(q, jacobian)
         N = q.shape[0]
         P = self._pads.P
-        F = np.empty((N, 3))
-        J = np.empty((N, 3, 6)) if jacobian else _NO_JACOBIAN
-        hmin = np.empty(N)
         kmin = np.empty(N, np.int64)
         flags = np.empty(N, np.uint8)
         worst = _kernel.evaluate_states(
