@@ -234,11 +234,12 @@ def test_lane_cholesky_solves_like_lapack_and_refuses_an_indefinite_matrix():
         rey.BandedCholesky(ab)
 
 
-@pytest.mark.parametrize("lanes", [8, rey.TWO_COLUMN_MIN_LANES + 7])
+@pytest.mark.parametrize("lanes", [5, 8, rey.TWO_COLUMN_MIN_LANES + 7, 32])
 @pytest.mark.parametrize("n_r, n_t", [(2, 2), (2, 6), (4, 3), (4, 4), (5, 4), (7, 3)])
 def test_lane_cholesky_on_odd_and_even_sizes_with_two_right_hand_sides(n_r, n_t, lanes):
-    """Both lane Cholesky variants (one column per pass; two columns per pass for wide
-    batches, issue 10): odd and even unknown counts, bandwidth 1, the five-point path with
+    """Every lane Cholesky variant (one column per pass; two columns per pass for wide
+    batches; left-looking blocks of 8 lanes for multiples of 8, issue 10) and the blocked
+    substitutions: odd and even unknown counts, bandwidth 1, the five-point path with
     stale band entries (a reused work buffer) and two fused right-hand sides, against
     LAPACK's dpbtrf/dpbtrs per pad."""
     g = rey.pad_grid(0.14, 0.2, math.radians(29.7), 0.6, n_r, n_t)
@@ -263,6 +264,35 @@ def test_lane_cholesky_on_odd_and_even_sizes_with_two_right_hand_sides(n_r, n_t,
             assert info == 0
             ref = lapack.dpbtrs(c, b[:, :, k], lower=0)[0]
             assert np.allclose(x[:, :, k], ref, rtol=1e-12, atol=1e-13 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("n_r, n_t", [(2, 3), (4, 4), (5, 7), (20, 30)])
+def test_blocked_lane_cholesky_is_bitwise_the_one_column_kernel(n_r, n_t):
+    """The register-blocked kernels (multiples of 8 lanes) do the one-column kernel's and
+    the column-oriented substitutions' operations in the same order: the same bits."""
+    m, q = n_t - 1, n_r - 1
+    rng = np.random.default_rng(n_r + n_t)
+    P = 16
+    a_r, a_t = rng.uniform(1, 2, (m, q + 1, P)), rng.uniform(1, 2, (m + 1, q, P))
+    C0 = np.full((m * q, q + 1, P), 7.0)
+    rey.band_lanes(a_r, a_t, rng.random((m, q, P)) < 0.2, C0)
+    b = rng.standard_normal((m * q, 2, P))
+    C1, x1, C2, x2 = C0.copy(), b.copy(), C0.copy(), b.copy()
+    assert rey._cholesky_blocked(C1, x1, True) and rey._cholesky_one(C2, x2, True)
+    assert np.array_equal(C1, C2) and np.array_equal(x1, x2)
+    rey._backward_blocked(C1, x1)
+    for k in range(m * q - 1, -1, -1):  # the column-oriented backward substitution
+        for t in range(1, min(q, m * q - 1 - k) + 1):
+            x2[k] -= C2[k, t] * x2[k + t]
+        x2[k] *= C2[k, 0]
+    assert np.array_equal(x1, x2)
+    y1, y2 = b.copy(), b.copy()
+    rey._forward_blocked(C1, y1)
+    for k in range(m * q):  # the column-oriented forward substitution
+        y2[k] *= C2[k, 0]
+        for t in range(1, min(q, m * q - 1 - k) + 1):
+            y2[k + t] -= C2[k, t] * y2[k]
+    assert np.array_equal(y1, y2)
 
 
 @pytest.fixture(params=["compiled", "numpy"])

@@ -34,7 +34,9 @@ previous solution, one adjoint solve); it follows the branch it is on.
 Implementation: the sweeps run in one numba kernel (:func:`_newton_kernel`); each sweep
 gathers the unconverged pads of all pad shapes of the call (same grid counts, e.g. both
 sides of the bearing) into lanes of at most ``MAX_LANES`` and factors them together
-(:mod:`solver.thrust.reynolds`, ``*_lanes``). The per-pad logic is the scalar Newton above,
+(:mod:`solver.thrust.reynolds`, ``*_lanes``; batches are padded to a multiple of 8 lanes,
+which selects the register-blocked band Cholesky and substitutions). The per-pad logic is
+the scalar Newton above,
 so a pad's iterates do not depend on which pads share its batch. The same kernels exist in
 numpy and LAPACK (:mod:`solver.thrust._pad_numpy`, same answers to ~1e-12, same sweeps);
 :func:`solver._jit.use_compiled` picks the path per call, so that a first use never waits

@@ -34,7 +34,12 @@ LAPACK ``dpbtrf`` calls (measured on the 2-core machines: 20-25 µs per pad inst
 90-125 µs; numbers in ``docs/thrust_bearing.md``). Column band storage
 ``C[k, t, l] = A[k + t, k]`` (``t = 0 .. kd``), unknown ``k = j (n_r - 1) + i``. The lane loops
 index with unsigned integers: numba's negative-index wraparound on signed indices keeps
-LLVM from vectorizing them (about 2x on the factorization).
+LLVM from vectorizing them (about 2x on the factorization). Batches of a multiple of 8
+lanes (all of the Newton kernel's) use register-blocked left-looking kernels
+(:func:`_cholesky_blocked`, :func:`_forward_blocked`, :func:`_backward_blocked`, compiled
+with LLVM's SLP vectorizer): each entry is summed in registers instead of being loaded and
+stored once per update, ~1.6x faster factorization and ~1.9x faster substitutions, the
+same bits as the column-at-a-time kernels.
 """
 
 from __future__ import annotations
@@ -186,21 +191,44 @@ def banded_upper(a_r, a_t, active=None) -> np.ndarray:
     return ab.reshape(P, m * q, kd + 1)
 
 
-def jit(fn=None, *, inline: bool = False):
+def jit(fn=None, *, inline: bool = False, slp: bool = False):
     """``numba.njit`` for the kernels, cached on disk (``__pycache__`` or ``NUMBA_CACHE_DIR``).
 
     Float division follows numpy (inf/nan, no exception: the Newton safeguards test for it).
     Where no cache location is writable (a read-only install) the kernels are compiled in
     each process instead (seconds at first use), never an error. ``@jit(inline=True)``: a
     small helper inlined into its callers by numba itself (``inline="always"``); called as
-    a separate function its short lane loops measured 1.5-2x slower."""
+    a separate function its short lane loops measured 1.5-2x slower. ``@jit(slp=True)``:
+    compiled with LLVM's SLP (straight-line) vectorizer, which numba leaves off by default
+    (``NUMBA_SLP_VECTORIZE``): it packs the written-out lanes of :func:`_cholesky_blocked`
+    into vectors. Only the optimization differs (no reassociation: the same answers)."""
     if fn is None:
-        return lambda f: jit(f, inline=inline)
+        return lambda f: jit(f, inline=inline, slp=slp)
     opts = {"error_model": "numpy", "nogil": True, "inline": "always" if inline else "never"}
     try:
-        return numba.njit(cache=True, **opts)(fn)
+        disp = numba.njit(cache=True, **opts)(fn)
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return numba.njit(**opts)(fn)
+        disp = numba.njit(**opts)(fn)
+    if slp:
+        disp.compile = _with_slp(disp.compile)
+    return disp
+
+
+def _with_slp(compile_):
+    """``compile_`` (a dispatcher's) run with numba's SLP vectorizer switched on: numba
+    reads ``config.SLP_VECTORIZE`` when it builds the pass pipeline of a compilation."""
+
+    def compile(sig):
+        from numba.core import config
+
+        before = config.SLP_VECTORIZE
+        config.SLP_VECTORIZE = 1
+        try:
+            return compile_(sig)
+        finally:
+            config.SLP_VECTORIZE = before
+
+    return compile
 
 
 _U = np.uint64  # unsigned lane indices (see the module docstring)
@@ -261,10 +289,15 @@ def cholesky_lanes(C, x, five_point: bool) -> bool:
     no others): the rest of the band is cleared as the factorization reaches it, which saves
     a pass over memory. Returns False when a pivot is not positive (not positive definite).
 
-    Batches of more than 16 lanes are factored two columns at a time
+    Batches of a multiple of 8 lanes (every batch of the Newton kernel) are factored by
+    :func:`_cholesky_blocked` (left-looking, partial sums in registers: 1.5x faster than
+    :func:`_cholesky_two` at 32 lanes, the same bits as :func:`_cholesky_one`). Other
+    batches of more than 16 lanes are factored two columns at a time
     (:func:`_cholesky_two`, ~15 % less time at 24-32 lanes); narrower ones one column at a
     time (:func:`_cholesky_one`: there the two-column update loop is too short for the
     compiler's vector loop and ran 2x slower at 8 lanes)."""
+    if C.shape[2] % 8 == 0:
+        return _cholesky_blocked(C, x, five_point)
     if C.shape[2] >= TWO_COLUMN_MIN_LANES:
         return _cholesky_two(C, x, five_point)
     return _cholesky_one(C, x, five_point)
@@ -370,9 +403,444 @@ def _cholesky_two(C, x, five_point: bool) -> bool:
     return ok
 
 
+@jit(slp=True)
+def _cholesky_blocked(C, x, five_point: bool) -> bool:
+    """:func:`cholesky_lanes` for batches of a multiple of 8 lanes (issue 10, fifth pass):
+    left-looking (each factor column is finished from the finished columns to its left)
+    in blocks of 8 lanes and 4 band rows, the 4 x 8 partial sums held in registers over the
+    sum (LLVM's SLP vectorizer packs each row's 8 lanes into vectors; ``@jit(slp=True)``).
+    Written out by hand: numba has no vector type. Each trailing entry is loaded and
+    stored once per column instead of once per rank-1 update. The subtractions run in
+    the same order as :func:`_cholesky_one` (ascending columns), so the factor and ``x``
+    are the same to the last bit."""
+    n, kd1, nl = C.shape
+    kd = kd1 - 1
+    nr = _U(x.shape[1])
+    Cf = C.reshape(-1)
+    xf = x.reshape(-1)
+    lanes = _U(nl)
+    col = _U(kd1) * lanes
+    ok = True
+    for blk in range(nl // 8):
+        o = _U(blk * 8)
+        for k in range(n):
+            kb = _U(k) * col + o
+            if five_point:  # a 5-point operator has only the entries t = 0, 1, kd
+                for t in range(_U(2), _U(kd)):
+                    for p in range(_U(8)):
+                        Cf[kb + t * lanes + p] = 0.0
+            for t0 in range(0, kd1, 4):  # rows k + t0 .. k + t0 + 3 of column k
+                nt = min(4, kd1 - t0)
+                base = kb + _U(t0) * lanes
+                a00 = Cf[base + _U(0) * lanes + _U(0)]
+                a01 = Cf[base + _U(0) * lanes + _U(1)]
+                a02 = Cf[base + _U(0) * lanes + _U(2)]
+                a03 = Cf[base + _U(0) * lanes + _U(3)]
+                a04 = Cf[base + _U(0) * lanes + _U(4)]
+                a05 = Cf[base + _U(0) * lanes + _U(5)]
+                a06 = Cf[base + _U(0) * lanes + _U(6)]
+                a07 = Cf[base + _U(0) * lanes + _U(7)]
+                a10 = a11 = a12 = a13 = a14 = a15 = a16 = a17 = 0.0
+                if nt > 1:
+                    a10 = Cf[base + _U(1) * lanes + _U(0)]
+                    a11 = Cf[base + _U(1) * lanes + _U(1)]
+                    a12 = Cf[base + _U(1) * lanes + _U(2)]
+                    a13 = Cf[base + _U(1) * lanes + _U(3)]
+                    a14 = Cf[base + _U(1) * lanes + _U(4)]
+                    a15 = Cf[base + _U(1) * lanes + _U(5)]
+                    a16 = Cf[base + _U(1) * lanes + _U(6)]
+                    a17 = Cf[base + _U(1) * lanes + _U(7)]
+                a20 = a21 = a22 = a23 = a24 = a25 = a26 = a27 = 0.0
+                if nt > 2:
+                    a20 = Cf[base + _U(2) * lanes + _U(0)]
+                    a21 = Cf[base + _U(2) * lanes + _U(1)]
+                    a22 = Cf[base + _U(2) * lanes + _U(2)]
+                    a23 = Cf[base + _U(2) * lanes + _U(3)]
+                    a24 = Cf[base + _U(2) * lanes + _U(4)]
+                    a25 = Cf[base + _U(2) * lanes + _U(5)]
+                    a26 = Cf[base + _U(2) * lanes + _U(6)]
+                    a27 = Cf[base + _U(2) * lanes + _U(7)]
+                a30 = a31 = a32 = a33 = a34 = a35 = a36 = a37 = 0.0
+                if nt > 3:
+                    a30 = Cf[base + _U(3) * lanes + _U(0)]
+                    a31 = Cf[base + _U(3) * lanes + _U(1)]
+                    a32 = Cf[base + _U(3) * lanes + _U(2)]
+                    a33 = Cf[base + _U(3) * lanes + _U(3)]
+                    a34 = Cf[base + _U(3) * lanes + _U(4)]
+                    a35 = Cf[base + _U(3) * lanes + _U(5)]
+                    a36 = Cf[base + _U(3) * lanes + _U(6)]
+                    a37 = Cf[base + _U(3) * lanes + _U(7)]
+                # columns j with rows past the band of j for some of these rows come first
+                j0 = k - kd + t0
+                j = j0 + 0
+                if j >= 0 and j < k:
+                    mb = _U(j) * col + _U(k - j) * lanes + o
+                    m0 = Cf[mb + _U(0)]
+                    m1 = Cf[mb + _U(1)]
+                    m2 = Cf[mb + _U(2)]
+                    m3 = Cf[mb + _U(3)]
+                    m4 = Cf[mb + _U(4)]
+                    m5 = Cf[mb + _U(5)]
+                    m6 = Cf[mb + _U(6)]
+                    m7 = Cf[mb + _U(7)]
+                    cb = mb + _U(t0) * lanes
+                    a00 -= Cf[cb + _U(0) * lanes + _U(0)] * m0
+                    a01 -= Cf[cb + _U(0) * lanes + _U(1)] * m1
+                    a02 -= Cf[cb + _U(0) * lanes + _U(2)] * m2
+                    a03 -= Cf[cb + _U(0) * lanes + _U(3)] * m3
+                    a04 -= Cf[cb + _U(0) * lanes + _U(4)] * m4
+                    a05 -= Cf[cb + _U(0) * lanes + _U(5)] * m5
+                    a06 -= Cf[cb + _U(0) * lanes + _U(6)] * m6
+                    a07 -= Cf[cb + _U(0) * lanes + _U(7)] * m7
+                j = j0 + 1
+                if j >= 0 and j < k:
+                    mb = _U(j) * col + _U(k - j) * lanes + o
+                    m0 = Cf[mb + _U(0)]
+                    m1 = Cf[mb + _U(1)]
+                    m2 = Cf[mb + _U(2)]
+                    m3 = Cf[mb + _U(3)]
+                    m4 = Cf[mb + _U(4)]
+                    m5 = Cf[mb + _U(5)]
+                    m6 = Cf[mb + _U(6)]
+                    m7 = Cf[mb + _U(7)]
+                    cb = mb + _U(t0) * lanes
+                    a00 -= Cf[cb + _U(0) * lanes + _U(0)] * m0
+                    a01 -= Cf[cb + _U(0) * lanes + _U(1)] * m1
+                    a02 -= Cf[cb + _U(0) * lanes + _U(2)] * m2
+                    a03 -= Cf[cb + _U(0) * lanes + _U(3)] * m3
+                    a04 -= Cf[cb + _U(0) * lanes + _U(4)] * m4
+                    a05 -= Cf[cb + _U(0) * lanes + _U(5)] * m5
+                    a06 -= Cf[cb + _U(0) * lanes + _U(6)] * m6
+                    a07 -= Cf[cb + _U(0) * lanes + _U(7)] * m7
+                    a10 -= Cf[cb + _U(1) * lanes + _U(0)] * m0
+                    a11 -= Cf[cb + _U(1) * lanes + _U(1)] * m1
+                    a12 -= Cf[cb + _U(1) * lanes + _U(2)] * m2
+                    a13 -= Cf[cb + _U(1) * lanes + _U(3)] * m3
+                    a14 -= Cf[cb + _U(1) * lanes + _U(4)] * m4
+                    a15 -= Cf[cb + _U(1) * lanes + _U(5)] * m5
+                    a16 -= Cf[cb + _U(1) * lanes + _U(6)] * m6
+                    a17 -= Cf[cb + _U(1) * lanes + _U(7)] * m7
+                j = j0 + 2
+                if j >= 0 and j < k:
+                    mb = _U(j) * col + _U(k - j) * lanes + o
+                    m0 = Cf[mb + _U(0)]
+                    m1 = Cf[mb + _U(1)]
+                    m2 = Cf[mb + _U(2)]
+                    m3 = Cf[mb + _U(3)]
+                    m4 = Cf[mb + _U(4)]
+                    m5 = Cf[mb + _U(5)]
+                    m6 = Cf[mb + _U(6)]
+                    m7 = Cf[mb + _U(7)]
+                    cb = mb + _U(t0) * lanes
+                    a00 -= Cf[cb + _U(0) * lanes + _U(0)] * m0
+                    a01 -= Cf[cb + _U(0) * lanes + _U(1)] * m1
+                    a02 -= Cf[cb + _U(0) * lanes + _U(2)] * m2
+                    a03 -= Cf[cb + _U(0) * lanes + _U(3)] * m3
+                    a04 -= Cf[cb + _U(0) * lanes + _U(4)] * m4
+                    a05 -= Cf[cb + _U(0) * lanes + _U(5)] * m5
+                    a06 -= Cf[cb + _U(0) * lanes + _U(6)] * m6
+                    a07 -= Cf[cb + _U(0) * lanes + _U(7)] * m7
+                    a10 -= Cf[cb + _U(1) * lanes + _U(0)] * m0
+                    a11 -= Cf[cb + _U(1) * lanes + _U(1)] * m1
+                    a12 -= Cf[cb + _U(1) * lanes + _U(2)] * m2
+                    a13 -= Cf[cb + _U(1) * lanes + _U(3)] * m3
+                    a14 -= Cf[cb + _U(1) * lanes + _U(4)] * m4
+                    a15 -= Cf[cb + _U(1) * lanes + _U(5)] * m5
+                    a16 -= Cf[cb + _U(1) * lanes + _U(6)] * m6
+                    a17 -= Cf[cb + _U(1) * lanes + _U(7)] * m7
+                    a20 -= Cf[cb + _U(2) * lanes + _U(0)] * m0
+                    a21 -= Cf[cb + _U(2) * lanes + _U(1)] * m1
+                    a22 -= Cf[cb + _U(2) * lanes + _U(2)] * m2
+                    a23 -= Cf[cb + _U(2) * lanes + _U(3)] * m3
+                    a24 -= Cf[cb + _U(2) * lanes + _U(4)] * m4
+                    a25 -= Cf[cb + _U(2) * lanes + _U(5)] * m5
+                    a26 -= Cf[cb + _U(2) * lanes + _U(6)] * m6
+                    a27 -= Cf[cb + _U(2) * lanes + _U(7)] * m7
+                for j in range(max(0, j0 + 3), k):
+                    mb = _U(j) * col + _U(k - j) * lanes + o
+                    m0 = Cf[mb + _U(0)]
+                    m1 = Cf[mb + _U(1)]
+                    m2 = Cf[mb + _U(2)]
+                    m3 = Cf[mb + _U(3)]
+                    m4 = Cf[mb + _U(4)]
+                    m5 = Cf[mb + _U(5)]
+                    m6 = Cf[mb + _U(6)]
+                    m7 = Cf[mb + _U(7)]
+                    cb = mb + _U(t0) * lanes
+                    a00 -= Cf[cb + _U(0) * lanes + _U(0)] * m0
+                    a01 -= Cf[cb + _U(0) * lanes + _U(1)] * m1
+                    a02 -= Cf[cb + _U(0) * lanes + _U(2)] * m2
+                    a03 -= Cf[cb + _U(0) * lanes + _U(3)] * m3
+                    a04 -= Cf[cb + _U(0) * lanes + _U(4)] * m4
+                    a05 -= Cf[cb + _U(0) * lanes + _U(5)] * m5
+                    a06 -= Cf[cb + _U(0) * lanes + _U(6)] * m6
+                    a07 -= Cf[cb + _U(0) * lanes + _U(7)] * m7
+                    a10 -= Cf[cb + _U(1) * lanes + _U(0)] * m0
+                    a11 -= Cf[cb + _U(1) * lanes + _U(1)] * m1
+                    a12 -= Cf[cb + _U(1) * lanes + _U(2)] * m2
+                    a13 -= Cf[cb + _U(1) * lanes + _U(3)] * m3
+                    a14 -= Cf[cb + _U(1) * lanes + _U(4)] * m4
+                    a15 -= Cf[cb + _U(1) * lanes + _U(5)] * m5
+                    a16 -= Cf[cb + _U(1) * lanes + _U(6)] * m6
+                    a17 -= Cf[cb + _U(1) * lanes + _U(7)] * m7
+                    a20 -= Cf[cb + _U(2) * lanes + _U(0)] * m0
+                    a21 -= Cf[cb + _U(2) * lanes + _U(1)] * m1
+                    a22 -= Cf[cb + _U(2) * lanes + _U(2)] * m2
+                    a23 -= Cf[cb + _U(2) * lanes + _U(3)] * m3
+                    a24 -= Cf[cb + _U(2) * lanes + _U(4)] * m4
+                    a25 -= Cf[cb + _U(2) * lanes + _U(5)] * m5
+                    a26 -= Cf[cb + _U(2) * lanes + _U(6)] * m6
+                    a27 -= Cf[cb + _U(2) * lanes + _U(7)] * m7
+                    a30 -= Cf[cb + _U(3) * lanes + _U(0)] * m0
+                    a31 -= Cf[cb + _U(3) * lanes + _U(1)] * m1
+                    a32 -= Cf[cb + _U(3) * lanes + _U(2)] * m2
+                    a33 -= Cf[cb + _U(3) * lanes + _U(3)] * m3
+                    a34 -= Cf[cb + _U(3) * lanes + _U(4)] * m4
+                    a35 -= Cf[cb + _U(3) * lanes + _U(5)] * m5
+                    a36 -= Cf[cb + _U(3) * lanes + _U(6)] * m6
+                    a37 -= Cf[cb + _U(3) * lanes + _U(7)] * m7
+                if t0 == 0:  # the diagonal: store 1 / L[k, k]
+                    ok &= (a00 > 0.0) & (a01 > 0.0) & (a02 > 0.0) & (a03 > 0.0)
+                    ok &= (a04 > 0.0) & (a05 > 0.0) & (a06 > 0.0) & (a07 > 0.0)
+                    i0 = 1.0 / math.sqrt(a00)
+                    i1 = 1.0 / math.sqrt(a01)
+                    i2 = 1.0 / math.sqrt(a02)
+                    i3 = 1.0 / math.sqrt(a03)
+                    i4 = 1.0 / math.sqrt(a04)
+                    i5 = 1.0 / math.sqrt(a05)
+                    i6 = 1.0 / math.sqrt(a06)
+                    i7 = 1.0 / math.sqrt(a07)
+                    a00 = i0
+                    a01 = i1
+                    a02 = i2
+                    a03 = i3
+                    a04 = i4
+                    a05 = i5
+                    a06 = i6
+                    a07 = i7
+                    a10 *= i0
+                    a11 *= i1
+                    a12 *= i2
+                    a13 *= i3
+                    a14 *= i4
+                    a15 *= i5
+                    a16 *= i6
+                    a17 *= i7
+                    a20 *= i0
+                    a21 *= i1
+                    a22 *= i2
+                    a23 *= i3
+                    a24 *= i4
+                    a25 *= i5
+                    a26 *= i6
+                    a27 *= i7
+                    a30 *= i0
+                    a31 *= i1
+                    a32 *= i2
+                    a33 *= i3
+                    a34 *= i4
+                    a35 *= i5
+                    a36 *= i6
+                    a37 *= i7
+                else:
+                    a00 *= i0
+                    a01 *= i1
+                    a02 *= i2
+                    a03 *= i3
+                    a04 *= i4
+                    a05 *= i5
+                    a06 *= i6
+                    a07 *= i7
+                    a10 *= i0
+                    a11 *= i1
+                    a12 *= i2
+                    a13 *= i3
+                    a14 *= i4
+                    a15 *= i5
+                    a16 *= i6
+                    a17 *= i7
+                    a20 *= i0
+                    a21 *= i1
+                    a22 *= i2
+                    a23 *= i3
+                    a24 *= i4
+                    a25 *= i5
+                    a26 *= i6
+                    a27 *= i7
+                    a30 *= i0
+                    a31 *= i1
+                    a32 *= i2
+                    a33 *= i3
+                    a34 *= i4
+                    a35 *= i5
+                    a36 *= i6
+                    a37 *= i7
+                Cf[base + _U(0) * lanes + _U(0)] = a00
+                Cf[base + _U(0) * lanes + _U(1)] = a01
+                Cf[base + _U(0) * lanes + _U(2)] = a02
+                Cf[base + _U(0) * lanes + _U(3)] = a03
+                Cf[base + _U(0) * lanes + _U(4)] = a04
+                Cf[base + _U(0) * lanes + _U(5)] = a05
+                Cf[base + _U(0) * lanes + _U(6)] = a06
+                Cf[base + _U(0) * lanes + _U(7)] = a07
+                if nt > 1:
+                    Cf[base + _U(1) * lanes + _U(0)] = a10
+                    Cf[base + _U(1) * lanes + _U(1)] = a11
+                    Cf[base + _U(1) * lanes + _U(2)] = a12
+                    Cf[base + _U(1) * lanes + _U(3)] = a13
+                    Cf[base + _U(1) * lanes + _U(4)] = a14
+                    Cf[base + _U(1) * lanes + _U(5)] = a15
+                    Cf[base + _U(1) * lanes + _U(6)] = a16
+                    Cf[base + _U(1) * lanes + _U(7)] = a17
+                if nt > 2:
+                    Cf[base + _U(2) * lanes + _U(0)] = a20
+                    Cf[base + _U(2) * lanes + _U(1)] = a21
+                    Cf[base + _U(2) * lanes + _U(2)] = a22
+                    Cf[base + _U(2) * lanes + _U(3)] = a23
+                    Cf[base + _U(2) * lanes + _U(4)] = a24
+                    Cf[base + _U(2) * lanes + _U(5)] = a25
+                    Cf[base + _U(2) * lanes + _U(6)] = a26
+                    Cf[base + _U(2) * lanes + _U(7)] = a27
+                if nt > 3:
+                    Cf[base + _U(3) * lanes + _U(0)] = a30
+                    Cf[base + _U(3) * lanes + _U(1)] = a31
+                    Cf[base + _U(3) * lanes + _U(2)] = a32
+                    Cf[base + _U(3) * lanes + _U(3)] = a33
+                    Cf[base + _U(3) * lanes + _U(4)] = a34
+                    Cf[base + _U(3) * lanes + _U(5)] = a35
+                    Cf[base + _U(3) * lanes + _U(6)] = a36
+                    Cf[base + _U(3) * lanes + _U(7)] = a37
+            for r in range(nr):  # forward substitution, row k: y[k] = (b[k] - sum) / L[k, k]
+                xb = (_U(k) * nr + r) * lanes + o
+                s0 = xf[xb + _U(0)]
+                s1 = xf[xb + _U(1)]
+                s2 = xf[xb + _U(2)]
+                s3 = xf[xb + _U(3)]
+                s4 = xf[xb + _U(4)]
+                s5 = xf[xb + _U(5)]
+                s6 = xf[xb + _U(6)]
+                s7 = xf[xb + _U(7)]
+                for j in range(max(0, k - kd), k):
+                    mb = _U(j) * col + _U(k - j) * lanes + o
+                    yb = (_U(j) * nr + r) * lanes + o
+                    s0 -= Cf[mb + _U(0)] * xf[yb + _U(0)]
+                    s1 -= Cf[mb + _U(1)] * xf[yb + _U(1)]
+                    s2 -= Cf[mb + _U(2)] * xf[yb + _U(2)]
+                    s3 -= Cf[mb + _U(3)] * xf[yb + _U(3)]
+                    s4 -= Cf[mb + _U(4)] * xf[yb + _U(4)]
+                    s5 -= Cf[mb + _U(5)] * xf[yb + _U(5)]
+                    s6 -= Cf[mb + _U(6)] * xf[yb + _U(6)]
+                    s7 -= Cf[mb + _U(7)] * xf[yb + _U(7)]
+                xf[xb + _U(0)] = s0 * Cf[kb + _U(0)]
+                xf[xb + _U(1)] = s1 * Cf[kb + _U(1)]
+                xf[xb + _U(2)] = s2 * Cf[kb + _U(2)]
+                xf[xb + _U(3)] = s3 * Cf[kb + _U(3)]
+                xf[xb + _U(4)] = s4 * Cf[kb + _U(4)]
+                xf[xb + _U(5)] = s5 * Cf[kb + _U(5)]
+                xf[xb + _U(6)] = s6 * Cf[kb + _U(6)]
+                xf[xb + _U(7)] = s7 * Cf[kb + _U(7)]
+    return ok
+
+
+@jit(slp=True)
+def _forward_blocked(C, x) -> None:
+    """:func:`forward_lanes` for a multiple of 8 lanes: row k of ``L y = b`` as one sum in
+    registers per block of 8 lanes (as :func:`_cholesky_blocked`; the same order of
+    operations as the column-oriented loop, so the same bits)."""
+    n, kd1, nl = C.shape
+    kd = kd1 - 1
+    nr = _U(x.shape[1])
+    Cf = C.reshape(-1)
+    xf = x.reshape(-1)
+    lanes = _U(nl)
+    col = _U(kd1) * lanes
+    for blk in range(nl // 8):
+        o = _U(blk * 8)
+        for k in range(n):
+            kb = _U(k) * col + o
+            for r in range(nr):
+                xb = (_U(k) * nr + r) * lanes + o
+                s0 = xf[xb + _U(0)]
+                s1 = xf[xb + _U(1)]
+                s2 = xf[xb + _U(2)]
+                s3 = xf[xb + _U(3)]
+                s4 = xf[xb + _U(4)]
+                s5 = xf[xb + _U(5)]
+                s6 = xf[xb + _U(6)]
+                s7 = xf[xb + _U(7)]
+                for j in range(max(0, k - kd), k):
+                    mb = _U(j) * col + _U(k - j) * lanes + o
+                    yb = (_U(j) * nr + r) * lanes + o
+                    s0 -= Cf[mb + _U(0)] * xf[yb + _U(0)]
+                    s1 -= Cf[mb + _U(1)] * xf[yb + _U(1)]
+                    s2 -= Cf[mb + _U(2)] * xf[yb + _U(2)]
+                    s3 -= Cf[mb + _U(3)] * xf[yb + _U(3)]
+                    s4 -= Cf[mb + _U(4)] * xf[yb + _U(4)]
+                    s5 -= Cf[mb + _U(5)] * xf[yb + _U(5)]
+                    s6 -= Cf[mb + _U(6)] * xf[yb + _U(6)]
+                    s7 -= Cf[mb + _U(7)] * xf[yb + _U(7)]
+                xf[xb + _U(0)] = s0 * Cf[kb + _U(0)]
+                xf[xb + _U(1)] = s1 * Cf[kb + _U(1)]
+                xf[xb + _U(2)] = s2 * Cf[kb + _U(2)]
+                xf[xb + _U(3)] = s3 * Cf[kb + _U(3)]
+                xf[xb + _U(4)] = s4 * Cf[kb + _U(4)]
+                xf[xb + _U(5)] = s5 * Cf[kb + _U(5)]
+                xf[xb + _U(6)] = s6 * Cf[kb + _U(6)]
+                xf[xb + _U(7)] = s7 * Cf[kb + _U(7)]
+
+
+@jit(slp=True)
+def _backward_blocked(C, x) -> None:
+    """:func:`backward_lanes` for a multiple of 8 lanes (row k of ``L^T x = y`` as one sum
+    in registers per block of 8 lanes; the same bits as the column-oriented loop)."""
+    n, kd1, nl = C.shape
+    kd = kd1 - 1
+    nr = _U(x.shape[1])
+    Cf = C.reshape(-1)
+    xf = x.reshape(-1)
+    lanes = _U(nl)
+    col = _U(kd1) * lanes
+    for blk in range(nl // 8):
+        o = _U(blk * 8)
+        for k in range(n - 1, -1, -1):
+            kb = _U(k) * col + o
+            for r in range(nr):
+                xb = (_U(k) * nr + r) * lanes + o
+                s0 = xf[xb + _U(0)]
+                s1 = xf[xb + _U(1)]
+                s2 = xf[xb + _U(2)]
+                s3 = xf[xb + _U(3)]
+                s4 = xf[xb + _U(4)]
+                s5 = xf[xb + _U(5)]
+                s6 = xf[xb + _U(6)]
+                s7 = xf[xb + _U(7)]
+                for t in range(1, min(kd, n - 1 - k) + 1):
+                    mb = kb + _U(t) * lanes
+                    yb = ((_U(k) + _U(t)) * nr + r) * lanes + o
+                    s0 -= Cf[mb + _U(0)] * xf[yb + _U(0)]
+                    s1 -= Cf[mb + _U(1)] * xf[yb + _U(1)]
+                    s2 -= Cf[mb + _U(2)] * xf[yb + _U(2)]
+                    s3 -= Cf[mb + _U(3)] * xf[yb + _U(3)]
+                    s4 -= Cf[mb + _U(4)] * xf[yb + _U(4)]
+                    s5 -= Cf[mb + _U(5)] * xf[yb + _U(5)]
+                    s6 -= Cf[mb + _U(6)] * xf[yb + _U(6)]
+                    s7 -= Cf[mb + _U(7)] * xf[yb + _U(7)]
+                xf[xb + _U(0)] = s0 * Cf[kb + _U(0)]
+                xf[xb + _U(1)] = s1 * Cf[kb + _U(1)]
+                xf[xb + _U(2)] = s2 * Cf[kb + _U(2)]
+                xf[xb + _U(3)] = s3 * Cf[kb + _U(3)]
+                xf[xb + _U(4)] = s4 * Cf[kb + _U(4)]
+                xf[xb + _U(5)] = s5 * Cf[kb + _U(5)]
+                xf[xb + _U(6)] = s6 * Cf[kb + _U(6)]
+                xf[xb + _U(7)] = s7 * Cf[kb + _U(7)]
+
+
 @jit
 def forward_lanes(C, x) -> None:
     """``L y = b`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
+    if C.shape[2] % 8 == 0:
+        _forward_blocked(C, x)
+        return
     n, kd1, nl = C.shape
     kd = kd1 - 1
     nr = _U(x.shape[1])
@@ -390,6 +858,9 @@ def forward_lanes(C, x) -> None:
 @jit
 def backward_lanes(C, x) -> None:
     """``L^T x = y`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
+    if C.shape[2] % 8 == 0:
+        _backward_blocked(C, x)
+        return
     n, kd1, nl = C.shape
     kd = kd1 - 1
     nr = _U(x.shape[1])
