@@ -278,21 +278,29 @@ def test_blocked_lane_cholesky_is_bitwise_the_one_column_kernel(n_r, n_t):
     rey.band_lanes(a_r, a_t, rng.random((m, q, P)) < 0.2, C0)
     b = rng.standard_normal((m * q, 2, P))
     C1, x1, C2, x2 = C0.copy(), b.copy(), C0.copy(), b.copy()
-    assert rey._cholesky_blocked(C1, x1, True) and rey._cholesky_one(C2, x2, True)
+    assert rey.cholesky_lanes(C1, x1, True) and rey._cholesky_one(C2, x2, True)  # blocked
     assert np.array_equal(C1, C2) and np.array_equal(x1, x2)
-    rey._backward_blocked(C1, x1)
+    # the right-hand sides where they lie (cholesky_rows): two fields 3 fields apart
+    C3, buf = C0.copy(), np.zeros((4, m * q, P))
+    buf[0], buf[3] = b[:, 0], b[:, 1]
+    assert rey.cholesky_rows(C3, buf.reshape(-1), 2, 3 * m * q * P, True)
+    assert np.array_equal(C3, C2) and np.array_equal(buf[[0, 3]], x2.transpose(1, 0, 2))
+    rey.backward_rows(C3, buf.reshape(-1), 2, 3 * m * q * P)
+    rey.backward_lanes(C1, x1)
     for k in range(m * q - 1, -1, -1):  # the column-oriented backward substitution
         for t in range(1, min(q, m * q - 1 - k) + 1):
             x2[k] -= C2[k, t] * x2[k + t]
         x2[k] *= C2[k, 0]
-    assert np.array_equal(x1, x2)
+    assert np.array_equal(x1, x2) and np.array_equal(buf[[0, 3]], x2.transpose(1, 0, 2))
     y1, y2 = b.copy(), b.copy()
-    rey._forward_blocked(C1, y1)
+    rey.forward_lanes(C1, y1)
+    y3 = b.transpose(1, 0, 2).copy()
+    rey.forward_rows(C1, y3.reshape(-1), 2, m * q * P)
     for k in range(m * q):  # the column-oriented forward substitution
         y2[k] *= C2[k, 0]
         for t in range(1, min(q, m * q - 1 - k) + 1):
             y2[k + t] -= C2[k, t] * y2[k]
-    assert np.array_equal(y1, y2)
+    assert np.array_equal(y1, y2) and np.array_equal(y3, y2.transpose(1, 0, 2))
 
 
 @pytest.fixture(params=["compiled", "numpy"])

@@ -296,10 +296,14 @@ def _lane_sums(geo, sl, x, out):
 
 @rey.jit
 def _solve_stack(C, xs, work):
-    """Solve the right-hand sides ``xs`` (R, m, q, L) in place with one pass over the factor."""
+    """Solve the right-hand sides ``xs`` (R, m, q, L) in place with one pass over the factor
+    (where they are: :func:`solver.thrust.reynolds.forward_rows`; other lane counts than
+    multiples of 8 through a copy into an (m q, R, L) stack)."""
     nr, m, q, nl = xs.shape
-    if nr == 1:
-        rey.solve_lanes(C, xs.reshape(m * q, 1, nl))
+    if nl % 8 == 0:
+        xf = xs.reshape(-1)
+        rey.forward_rows(C, xf, nr, m * q * nl)
+        rey.backward_rows(C, xf, nr, m * q * nl)
         return
     X = _view(work, (m * q, nr, nl))
     for r in range(nr):
@@ -336,8 +340,13 @@ def _new_workspace(m, q, nl):
 
 
 @rey.jit
-def _batch(geo, shape_of, planes, bdot, beta, act, ids, omega, ws):
-    """Assemble and factor a batch; solve the pressure. Returns the lane fields."""
+def _batch(geo, shape_of, planes, bdot, beta, act, ids, omega, ws, with_lam):
+    """Assemble and factor a batch; solve the pressure. Returns the lane fields.
+
+    With ``with_lam`` also the adjoint ``lam`` of M_piv (``A lam = cell area * eta``, zero
+    on cavitated nodes; it does not depend on p) into ``ws[5]`` after ``b, p, w, dp``: it
+    rides along as a second right-hand side in the factorization's fused forward pass and
+    in p's backward pass, solved in place (:func:`solver.thrust.reynolds.cholesky_rows`)."""
     m, q = act.shape[1], act.shape[2]
     nl = max(MIN_LANES, -(-ids.size // 8) * 8)
     sl, c = _lanes(shape_of, planes, bdot, beta, ids, nl)
@@ -356,8 +365,13 @@ def _batch(geo, shape_of, planes, bdot, beta, act, ids, omega, ws):
         for i in range(q):
             for p_ in range(nl):
                 p[j, i, p_] = 0.0 if actl[j, i, p_] else b[j, i, p_]
-    spd = rey.cholesky_lanes(C, p.reshape(m * q, 1, nl), True)  # and L y = b
-    rey.backward_lanes(C, p.reshape(m * q, 1, nl))
+    nr = 1
+    if with_lam:
+        _area_moment(geo, sl, 2, actl, 1.0, _view(ws[5][4 * node :], (m, q, nl)))
+        nr = 2
+    xf = ws[5][node:]  # p, and lam 3 fields further
+    spd = rey.cholesky_rows(C, xf, nr, 3 * node, True)  # and L y = b
+    rey.backward_rows(C, xf, nr, 3 * node)
     return sl, h_rf, h_tf, a_r, a_t, b, actl, C, p, spd
 
 
@@ -383,7 +397,7 @@ def _newton_kernel(
         for start in range(0, todo.size, MAX_LANES):
             ids = todo[start : start + MAX_LANES]
             sl, h_rf, h_tf, a_r, a_t, b, actl, C, p, spd = _batch(
-                geo, shape_of, planes, bdot, beta, act, ids, omega, ws
+                geo, shape_of, planes, bdot, beta, act, ids, omega, ws, nr == 2
             )
             if not spd:
                 return solves, False
@@ -394,8 +408,8 @@ def _newton_kernel(
             w -= b
             sums = np.empty((3, nl))
             _lane_sums(geo, sl, p, sums)
-            rhs = _view(ws[5][3 * node * nl :], (nr, m, q, nl))
-            dp, lam = rhs[0], rhs[nr - 1]
+            dp = _view(ws[5][3 * node * nl :], (m, q, nl))
+            lam = _view(ws[5][4 * node * nl :], (m, q, nl))  # solved in _batch (nr = 2)
             dsums = np.zeros((3, nl))
             if not equilibrate:
                 dp[...] = 0.0
@@ -403,9 +417,9 @@ def _newton_kernel(
                 _film_derivative_rhs(geo, sl, omega, 2, h_rf, a_r, h_tf, a_t, p, actl,
                                      ws[2][: a_r.size].reshape(a_r.shape),
                                      ws[3][: a_t.size].reshape(a_t.shape), dp)  # fmt: skip
-                if want_gradient:  # adjoint of M_piv: A lam = cell area * eta
-                    _area_moment(geo, sl, 2, actl, 1.0, lam)
-                _solve_stack(C, rhs, ws[6])
+                dpf = dp.reshape(-1)
+                rey.forward_rows(C, dpf, 1, 0)
+                rey.backward_rows(C, dpf, 1, 0)
                 _lane_sums(geo, sl, dp, dsums)
             pmax = np.zeros(nl)
             bmax = np.zeros(nl)
@@ -534,7 +548,7 @@ def _sensitivity_kernel(geo, shape_of, planes, bdot, beta, act, omega, out, ws):
     for start in range(0, P, MAX_LANES):
         ids = allp[start : start + MAX_LANES]
         sl, h_rf, h_tf, a_r, a_t, b, actl, C, p, spd = _batch(
-            geo, shape_of, planes, bdot, beta, act, ids, omega, ws
+            geo, shape_of, planes, bdot, beta, act, ids, omega, ws, False
         )
         if not spd:
             return start, False
@@ -588,6 +602,8 @@ def _pack(grids: tuple[rey.PadGrid, ...], counts: tuple[int, ...]) -> dict:
     for a in out.values():
         a.setflags(write=False)
     out["sides"] = tuple(slice(int(e) - c, int(e)) for c, e in zip(counts, ends, strict=True))
+    out["box"] = tuple(out[k] for k in ("xi_a", "eta_a", "neg", "pos", "on_line", "neg_eta_d",
+                                         "eta_d", "r_m", "r_arc"))  # fmt: skip
     return out
 
 
@@ -603,6 +619,67 @@ def _bounds(pk, h0, g_xi, g_eta):
     lo = (-room / pk["eta_d"]).max(axis=1, where=pk["pos"], initial=-np.inf)
     ok = (room > 0).all(axis=1, where=pk["on_line"]) & (lo < hi)
     return lo, hi, h_piv, ok
+
+
+@rey.jit
+def _box_kernel(planes, xi_a, eta_a, neg, pos, on_line, neg_eta_d, eta_d, r_m, r_arc,
+                beta, clip, equilibrate, lo, hi, h_piv, ok, scale):  # fmt: skip
+    """:func:`_bounds` of all pads in one compiled loop (its operations, the same bits;
+    NaN propagates as in numpy's reductions), the tilt scale ``|h_piv| / (r_m arc)`` and,
+    with ``clip``, the start tilts ``beta`` moved into their brackets in place as
+    :func:`_solve_flat` does (``equilibrate``: clipped, and to the middle when on a bound;
+    else ``ok`` also requires the fixed tilt to lie inside). Issue 10: ~25 small numpy
+    calls per evaluation, 0.1-0.2 ms with the caches cold after the Newton kernel."""
+    P, na = xi_a.shape
+    for u in range(P):
+        h0, gx, ge = planes[u, 0], planes[u, 1], planes[u, 2]
+        hp = h0 + gx * r_m[u]
+        fl = H_FLOOR_FRACTION * abs(hp)
+        lo_u, hi_u, good = -np.inf, np.inf, True
+        for a in range(na):
+            room = h0 + gx * xi_a[u, a] + ge * eta_a[u, a] - fl
+            if neg[u, a]:
+                v = room / neg_eta_d[u, a]
+                if v < hi_u or v != v:
+                    hi_u = v if hi_u == hi_u else hi_u
+            if pos[u, a]:
+                v = -room / eta_d[u, a]
+                if v > lo_u or v != v:
+                    lo_u = v if lo_u == lo_u else lo_u
+            if on_line[u, a] and not room > 0.0:
+                good = False
+        lo[u], hi[u], h_piv[u] = lo_u, hi_u, hp
+        ok_u = good and lo_u < hi_u
+        scale[u] = abs(hp) / r_arc[u]
+        if clip:
+            b = beta[u]
+            if not equilibrate:
+                ok_u = ok_u and b > lo_u and b < hi_u
+            elif ok_u:
+                if b < lo_u:
+                    b = lo_u
+                if b > hi_u:
+                    b = hi_u
+                if not (b > lo_u and b < hi_u):
+                    b = 0.5 * (lo_u + hi_u)
+                beta[u] = b
+        ok[u] = ok_u
+
+
+@rey.jit
+def _arc_min_kernel(planes, beta, xi_a, eta_a, tilted, h_min):
+    """``tilted = g_eta + beta`` and the minimum film over the arc nodes (as numpy's min)."""
+    P, na = xi_a.shape
+    for u in range(P):
+        t = planes[u, 2] + beta[u]
+        tilted[u] = t
+        h0, gx = planes[u, 0], planes[u, 1]
+        v = np.inf
+        for a in range(na):
+            h = h0 + gx * xi_a[u, a] + t * eta_a[u, a]
+            if h < v or h != h:
+                v = h if v == v else v
+        h_min[u] = v
 
 
 _OUT = threading.local()
@@ -632,30 +709,42 @@ def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
     m, q = grids[0].shape
     pk = _pack(grids, counts)
     shape_of = pk["shape_of"]
-    lo, hi, h_piv, ok = _bounds(pk, planes[:, 0], planes[:, 1], planes[:, 2])
-    if isinstance(betas, np.ndarray):
+    Pt = planes.shape[0]
+    compiled = _jit.use_compiled(Pt)
+    given = isinstance(betas, np.ndarray)
+    if given:
         beta = betas if equilibrate else betas.copy()  # the kernel writes the tilts
+    if compiled:  # bounds, scale and the start tilts' clipping in one compiled loop
+        box = (planes, *pk["box"])
+        lo, hi, h_piv, scale = np.empty((4, Pt))
+        ok = np.empty(Pt, bool)
+        if not given:  # the similarity start needs the pivot films first
+            _box_kernel(*box, h_piv, False, equilibrate, lo, hi, h_piv, ok, scale)
     else:
+        lo, hi, h_piv, ok = _bounds(pk, planes[:, 0], planes[:, 1], planes[:, 2])
+    if not given:
         beta = []
         for grid, P, sl, b in zip(grids, counts, pk["sides"], betas, strict=True):
             b = _start_tilts(grid, mu_of_frac, h_piv[sl]) if b is None else b
             beta.append(np.asarray(b, dtype=float).reshape(P))
         beta = np.concatenate(beta)
-    scale = np.abs(h_piv) / pk["r_arc"]
-    if equilibrate:
-        # np.clip(beta, lo', hi') is minimum(maximum(beta, lo'), hi')
-        beta = np.minimum(np.maximum(beta, np.where(ok, lo, beta)), np.where(ok, hi, beta))
-        inside = ok & (beta > lo) & (beta < hi)
-        beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
+    if compiled:
+        _box_kernel(*box, beta, True, equilibrate, lo, hi, h_piv, ok, scale)
     else:
-        ok = ok & (beta > lo) & (beta < hi)
-    Pt = beta.size
+        scale = np.abs(h_piv) / pk["r_arc"]
+        if equilibrate:
+            # np.clip(beta, lo', hi') is minimum(maximum(beta, lo'), hi')
+            beta = np.minimum(np.maximum(beta, np.where(ok, lo, beta)), np.where(ok, hi, beta))
+            inside = ok & (beta > lo) & (beta < hi)
+            beta = np.where(ok & ~inside, 0.5 * (lo + hi), beta)
+        else:
+            ok = ok & (beta > lo) & (beta < hi)
     p_out = np.zeros((Pt, m, q)) if fields else _pressure_out(Pt, m, q)
-    load, s_xi, s_eta, dmdb = (np.zeros(Pt) for _ in range(4))
+    load, s_xi, s_eta, dmdb = np.zeros((4, Pt))
     conv = np.zeros(Pt, bool)
     iters = np.zeros(Pt, np.int64)
     gradient = np.zeros((Pt, 6))
-    kernel = _newton_kernel if _jit.use_compiled(Pt) else _pad_numpy.newton
+    kernel = _newton_kernel if compiled else _pad_numpy.newton
     solves, spd = kernel(
         geo, shape_of, planes, bdot, float(omega), bool(equilibrate), beta, lo, hi, scale, ok,
         act, p_out, load, s_xi, s_eta, dmdb, conv, iters, gradient,
@@ -666,13 +755,19 @@ def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
         raise np.linalg.LinAlgError("pad matrix not positive definite")
     solves = int(solves)
     assert solves == iters.sum()
-    tilted = planes[:, 2] + beta
     h_min = None
-    if not fields:  # minimum film on the arc nodes, all shapes at once
-        e = (slice(None), None)
-        h_min = (planes[:, 0][e] + planes[:, 1][e] * pk["xi_a"] + tilted[e] * pk["eta_a"]).min(
-            axis=1
-        )
+    if compiled:  # the same operations in one loop
+        tilted, h_min = np.empty((2, Pt))
+        _arc_min_kernel(planes, beta, pk["xi_a"], pk["eta_a"], tilted, h_min)
+        if fields:
+            h_min = None
+    else:
+        tilted = planes[:, 2] + beta
+        if not fields:  # minimum film on the arc nodes, all shapes at once
+            e = (slice(None), None)
+            h_min = (planes[:, 0][e] + planes[:, 1][e] * pk["xi_a"] + tilted[e] * pk["eta_a"]).min(
+                axis=1
+            )
     return dict(
         beta=beta, load_n=load, s_xi=s_xi, s_eta=s_eta, dm_dbeta=dmdb, pivot_film_m=h_piv,
         converged=conv & ok, iterations=iters, active=act, tilt_gradient=gradient,

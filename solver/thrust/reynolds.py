@@ -39,7 +39,9 @@ lanes (all of the Newton kernel's) use register-blocked left-looking kernels
 (:func:`_cholesky_blocked`, :func:`_forward_blocked`, :func:`_backward_blocked`, compiled
 with LLVM's SLP vectorizer): each entry is summed in registers instead of being loaded and
 stored once per update, ~1.6x faster factorization and ~1.9x faster substitutions, the
-same bits as the column-at-a-time kernels.
+same bits as the column-at-a-time kernels. :func:`cholesky_rows`, :func:`forward_rows` and
+:func:`backward_rows` run them on right-hand sides lying anywhere in a flat buffer (fields a
+fixed distance apart), so that the Newton kernel solves its fields without copies.
 """
 
 from __future__ import annotations
@@ -275,6 +277,13 @@ def _pivot_column(Cf, base, ck, m, lanes) -> bool:
     return ok
 
 
+@jit(inline=True)
+def _row_strides(x):
+    """``(R, distance between right-hand sides, distance between unknowns)`` of ``x``
+    (n, R, L) in elements, the index arguments of the blocked kernels (unsigned)."""
+    return _U(x.shape[1]), _U(x.shape[2]), _U(x.shape[1] * x.shape[2])
+
+
 TWO_COLUMN_MIN_LANES = 17  # narrower batches: one column at a time (see cholesky_lanes)
 
 
@@ -297,7 +306,7 @@ def cholesky_lanes(C, x, five_point: bool) -> bool:
     time (:func:`_cholesky_one`: there the two-column update loop is too short for the
     compiler's vector loop and ran 2x slower at 8 lanes)."""
     if C.shape[2] % 8 == 0:
-        return _cholesky_blocked(C, x, five_point)
+        return _cholesky_blocked(C, x.reshape(-1), *_row_strides(x), five_point)
     if C.shape[2] >= TWO_COLUMN_MIN_LANES:
         return _cholesky_two(C, x, five_point)
     return _cholesky_one(C, x, five_point)
@@ -404,7 +413,7 @@ def _cholesky_two(C, x, five_point: bool) -> bool:
 
 
 @jit(slp=True)
-def _cholesky_blocked(C, x, five_point: bool) -> bool:
+def _cholesky_blocked(C, xf, nr, rs, ks, five_point: bool) -> bool:
     """:func:`cholesky_lanes` for batches of a multiple of 8 lanes (issue 10, fifth pass):
     left-looking (each factor column is finished from the finished columns to its left)
     in blocks of 8 lanes and 4 band rows, the 4 x 8 partial sums held in registers over the
@@ -412,12 +421,11 @@ def _cholesky_blocked(C, x, five_point: bool) -> bool:
     Written out by hand: numba has no vector type. Each trailing entry is loaded and
     stored once per column instead of once per rank-1 update. The subtractions run in
     the same order as :func:`_cholesky_one` (ascending columns), so the factor and ``x``
-    are the same to the last bit."""
+    are the same to the last bit. The right-hand sides are the flat ``xf``, unknown ``k``
+    of side ``r`` at ``xf[k ks + r rs + lane]`` (:func:`_row_strides`, :func:`cholesky_rows`)."""
     n, kd1, nl = C.shape
     kd = kd1 - 1
-    nr = _U(x.shape[1])
     Cf = C.reshape(-1)
-    xf = x.reshape(-1)
     lanes = _U(nl)
     col = _U(kd1) * lanes
     ok = True
@@ -711,7 +719,7 @@ def _cholesky_blocked(C, x, five_point: bool) -> bool:
                     Cf[base + _U(3) * lanes + _U(6)] = a36
                     Cf[base + _U(3) * lanes + _U(7)] = a37
             for r in range(nr):  # forward substitution, row k: y[k] = (b[k] - sum) / L[k, k]
-                xb = (_U(k) * nr + r) * lanes + o
+                xb = _U(k) * ks + r * rs + o
                 s0 = xf[xb + _U(0)]
                 s1 = xf[xb + _U(1)]
                 s2 = xf[xb + _U(2)]
@@ -722,7 +730,7 @@ def _cholesky_blocked(C, x, five_point: bool) -> bool:
                 s7 = xf[xb + _U(7)]
                 for j in range(max(0, k - kd), k):
                     mb = _U(j) * col + _U(k - j) * lanes + o
-                    yb = (_U(j) * nr + r) * lanes + o
+                    yb = _U(j) * ks + r * rs + o
                     s0 -= Cf[mb + _U(0)] * xf[yb + _U(0)]
                     s1 -= Cf[mb + _U(1)] * xf[yb + _U(1)]
                     s2 -= Cf[mb + _U(2)] * xf[yb + _U(2)]
@@ -743,15 +751,13 @@ def _cholesky_blocked(C, x, five_point: bool) -> bool:
 
 
 @jit(slp=True)
-def _forward_blocked(C, x) -> None:
+def _forward_blocked(C, xf, nr, rs, ks) -> None:
     """:func:`forward_lanes` for a multiple of 8 lanes: row k of ``L y = b`` as one sum in
     registers per block of 8 lanes (as :func:`_cholesky_blocked`; the same order of
     operations as the column-oriented loop, so the same bits)."""
     n, kd1, nl = C.shape
     kd = kd1 - 1
-    nr = _U(x.shape[1])
     Cf = C.reshape(-1)
-    xf = x.reshape(-1)
     lanes = _U(nl)
     col = _U(kd1) * lanes
     for blk in range(nl // 8):
@@ -759,7 +765,7 @@ def _forward_blocked(C, x) -> None:
         for k in range(n):
             kb = _U(k) * col + o
             for r in range(nr):
-                xb = (_U(k) * nr + r) * lanes + o
+                xb = _U(k) * ks + r * rs + o
                 s0 = xf[xb + _U(0)]
                 s1 = xf[xb + _U(1)]
                 s2 = xf[xb + _U(2)]
@@ -770,7 +776,7 @@ def _forward_blocked(C, x) -> None:
                 s7 = xf[xb + _U(7)]
                 for j in range(max(0, k - kd), k):
                     mb = _U(j) * col + _U(k - j) * lanes + o
-                    yb = (_U(j) * nr + r) * lanes + o
+                    yb = _U(j) * ks + r * rs + o
                     s0 -= Cf[mb + _U(0)] * xf[yb + _U(0)]
                     s1 -= Cf[mb + _U(1)] * xf[yb + _U(1)]
                     s2 -= Cf[mb + _U(2)] * xf[yb + _U(2)]
@@ -790,14 +796,12 @@ def _forward_blocked(C, x) -> None:
 
 
 @jit(slp=True)
-def _backward_blocked(C, x) -> None:
+def _backward_blocked(C, xf, nr, rs, ks) -> None:
     """:func:`backward_lanes` for a multiple of 8 lanes (row k of ``L^T x = y`` as one sum
     in registers per block of 8 lanes; the same bits as the column-oriented loop)."""
     n, kd1, nl = C.shape
     kd = kd1 - 1
-    nr = _U(x.shape[1])
     Cf = C.reshape(-1)
-    xf = x.reshape(-1)
     lanes = _U(nl)
     col = _U(kd1) * lanes
     for blk in range(nl // 8):
@@ -805,7 +809,7 @@ def _backward_blocked(C, x) -> None:
         for k in range(n - 1, -1, -1):
             kb = _U(k) * col + o
             for r in range(nr):
-                xb = (_U(k) * nr + r) * lanes + o
+                xb = _U(k) * ks + r * rs + o
                 s0 = xf[xb + _U(0)]
                 s1 = xf[xb + _U(1)]
                 s2 = xf[xb + _U(2)]
@@ -816,7 +820,7 @@ def _backward_blocked(C, x) -> None:
                 s7 = xf[xb + _U(7)]
                 for t in range(1, min(kd, n - 1 - k) + 1):
                     mb = kb + _U(t) * lanes
-                    yb = ((_U(k) + _U(t)) * nr + r) * lanes + o
+                    yb = (_U(k) + _U(t)) * ks + r * rs + o
                     s0 -= Cf[mb + _U(0)] * xf[yb + _U(0)]
                     s1 -= Cf[mb + _U(1)] * xf[yb + _U(1)]
                     s2 -= Cf[mb + _U(2)] * xf[yb + _U(2)]
@@ -839,7 +843,7 @@ def _backward_blocked(C, x) -> None:
 def forward_lanes(C, x) -> None:
     """``L y = b`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
     if C.shape[2] % 8 == 0:
-        _forward_blocked(C, x)
+        _forward_blocked(C, x.reshape(-1), *_row_strides(x))
         return
     n, kd1, nl = C.shape
     kd = kd1 - 1
@@ -859,7 +863,7 @@ def forward_lanes(C, x) -> None:
 def backward_lanes(C, x) -> None:
     """``L^T x = y`` in place for ``x`` (n, R, L) with the factor of :func:`cholesky_lanes`."""
     if C.shape[2] % 8 == 0:
-        _backward_blocked(C, x)
+        _backward_blocked(C, x.reshape(-1), *_row_strides(x))
         return
     n, kd1, nl = C.shape
     kd = kd1 - 1
@@ -880,6 +884,28 @@ def solve_lanes(C, x) -> None:
     """Solve ``A x = b`` in place, ``x`` (n, R, L): R right-hand sides per lane."""
     forward_lanes(C, x)
     backward_lanes(C, x)
+
+
+@jit
+def cholesky_rows(C, xf, nr, rs, five_point: bool) -> bool:
+    """:func:`cholesky_lanes` (a multiple of 8 lanes only) with the ``nr`` right-hand sides
+    anywhere in the flat buffer ``xf``: unknown ``k`` of right-hand side ``r`` at
+    ``xf[r rs + k L + lane]``, i.e. ``nr`` contiguous (n, L) fields ``rs`` elements apart
+    (issue 10: the Newton kernel's fields are solved where they are, with no copy into an
+    (n, R, L) stack). The same operations as :func:`cholesky_lanes`, the same bits."""
+    return _cholesky_blocked(C, xf, _U(nr), _U(rs), _U(C.shape[2]), five_point)
+
+
+@jit
+def forward_rows(C, xf, nr, rs) -> None:
+    """:func:`forward_lanes` on the layout of :func:`cholesky_rows`."""
+    _forward_blocked(C, xf, _U(nr), _U(rs), _U(C.shape[2]))
+
+
+@jit
+def backward_rows(C, xf, nr, rs) -> None:
+    """:func:`backward_lanes` on the layout of :func:`cholesky_rows`."""
+    _backward_blocked(C, xf, _U(nr), _U(rs), _U(C.shape[2]))
 
 
 @jit
