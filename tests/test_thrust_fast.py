@@ -20,7 +20,7 @@ from solver._blas import single_thread_blas
 from solver.paths import default_model_path
 from solver.thrust import evaluate, film, linearize, load_thrust_bearing, pad, static_equilibrium
 from solver.thrust import reynolds as rey
-from solver.thrust.bearing import WarmStart, side_grid
+from solver.thrust.bearing import TILT_GRADIENT_REUSE, WarmStart, side_grid
 
 OMEGA = 3600 * 2 * math.pi / 60
 ROOT = Path(__file__).resolve().parents[1]
@@ -344,6 +344,45 @@ def test_warm_start_along_a_trajectory_gives_the_cold_answers_with_less_work(spe
     assert sum(w.reynolds_solves for w in warm) < sum(c.reynolds_solves for c in cold)
 
 
+def test_tilt_gradient_is_reused_for_a_few_states_and_renewed_after_a_second_sweep(spec):
+    """Along a trajectory the predictor's gradient is computed at every
+    TILT_GRADIENT_REUSE-th warm state and reused in between (ages 0, 1, ...); the answers
+    are those of a fresh gradient at every state (both converge to the Newton tolerance)
+    with one sweep per pad; a state that needs a second sweep (a jump) renews it at once."""
+    traj = whirl(2 + 2 * TILT_GRADIENT_REUSE)
+    r, ages, runs = None, [], []
+    for s in traj:
+        prev = r
+        r = evaluate(spec, s, OMEGA, warm=None if r is None else r.warm)
+        ages.append(r.warm.gradient_age)
+        if prev is not None and 0 < r.warm.gradient_age < TILT_GRADIENT_REUSE:  # reused
+            assert r.warm.tilt_gradient is prev.warm.tilt_gradient
+        runs.append(r)
+    n = TILT_GRADIENT_REUSE
+    # cold (no predictor yet), then the first warm state (a zero predictor: more sweeps,
+    # so renewed at once), then fresh every n-th state
+    assert ages == [n, n] + list(range(n)) * 2, ages
+    assert all(x.reynolds_solves == spec.n_pads for x in runs[2:])
+    fresh, r = [], None  # a fresh gradient at every state (the previous behaviour)
+    for s in traj:
+        w = None if r is None else r.warm
+        if w is not None:
+            w = WarmStart(w.tilt_rad, w.cavitated, w.planes, w.tilt_gradient, n)
+        r = evaluate(spec, s, OMEGA, warm=w)
+        fresh.append(r)
+    for a, b in zip(runs, fresh, strict=True):
+        assert np.allclose(a.forces, b.forces, rtol=1e-9, atol=0)
+        assert np.allclose(a.tilt_rad, b.tilt_rad, rtol=1e-9, atol=0)
+    assert any(not np.array_equal(a.warm.tilt_gradient, b.warm.tilt_gradient)
+               for a, b in zip(runs, fresh, strict=True))  # fmt: skip
+    # a jump: more than one sweep, so the next state computes a fresh gradient
+    far = traj[3] + np.array([20e-6, 4e-5, -3e-5, 0.05, 0.02, -0.02])
+    j = evaluate(spec, far, OMEGA, warm=runs[3].warm)
+    assert runs[3].warm.gradient_age > 0 and j.reynolds_solves > spec.n_pads
+    assert j.warm.gradient_age == n
+    assert evaluate(spec, far, OMEGA, warm=j.warm).warm.gradient_age == 0
+
+
 def test_tilt_predictor_is_first_order(spec):
     """The warm start's predicted tilts err by O(d^2): halving the state step quarters the
     error (their base error, starting from the old tilts, only halves)."""
@@ -391,11 +430,12 @@ def test_evaluate_fast_path_is_the_per_side_assembly(spec):
         stacked = np.concatenate([np.stack(pl, axis=1) for pl in planes])
         assert np.array_equal(r.warm.planes, stacked)
         betas = actives = None
+        fresh = warm is not None and warm.gradient_age + 1 >= TILT_GRADIENT_REUSE
         if warm is not None:
             b = warm.predicted_tilts(stacked)
             betas, actives = (b[:nd], b[nd:]), (warm.cavitated[:nd], warm.cavitated[nd:])
         sols = pad.solve_pad_sets(grids, planes, OMEGA, mu, betas=betas, actives=actives,
-                                  tilt_gradient=warm is not None, fields=k == 4)  # fmt: skip
+                                  tilt_gradient=fresh, fields=k == 4)  # fmt: skip
         tot = sum(np.array(film.collar_loads(sd, o.load_n, o.s_xi, o.s_eta))
                   for sd, o in zip(spec.sides, sols, strict=True))  # fmt: skip
         cat = lambda name, sols=sols: np.concatenate([getattr(o, name) for o in sols])  # noqa: E731
@@ -405,8 +445,10 @@ def test_evaluate_fast_path_is_the_per_side_assembly(spec):
                           (r.pivot_film_m, "pivot_film_m")]:  # fmt: skip
             assert np.allclose(got, cat(name), rtol=1e-13, atol=1e-300), name
         assert np.array_equal(r.warm.cavitated, cat("active"))
-        if warm is not None:
+        if fresh:
             assert np.allclose(r.warm.tilt_gradient, cat("tilt_gradient"), rtol=1e-13, atol=0)
+        elif warm is not None:  # reused (TILT_GRADIENT_REUSE)
+            assert np.array_equal(r.warm.tilt_gradient, warm.tilt_gradient)
         else:
             assert not r.warm.tilt_gradient.any()
         assert r.reynolds_solves == r.newton_iterations == sum(o.solves for o in sols)

@@ -20,7 +20,8 @@ pads share the lanes of the lock-step band Cholesky.
 Warm start (issue 10): every :class:`BearingResult` carries a :class:`WarmStart` (tilts,
 cavitated sets and the first-order tilt predictor at its state); passing it to the next
 :func:`evaluate` of a trajectory (``warm=``) starts each pad from the predicted tilt and the
-previous cavitated set. The answer is the cold start's (the iterations converge to the
+previous cavitated set (the predictor's gradient is reused for a few states,
+:data:`TILT_GRADIENT_REUSE`). The answer is the cold start's (the iterations converge to the
 same discrete solution, to the Newton tolerance); only the work differs. Exception: a pad
 fully cavitated at its start tilt is "unloaded" and keeps that tilt although a loaded
 equilibrium may exist elsewhere (:mod:`solver.thrust.pad`); a warm start stays on the branch
@@ -46,6 +47,14 @@ from solver.thrust.spec import PadSet, ThrustBearingSpec
 
 STATE_NAMES = ("y", "theta", "psi", "ydot", "thetadot", "psidot")
 CHUNK_STATES = 8  # states assembled together in evaluate_many (vectorization vs memory)
+#: Along a warm trajectory the tilt predictor's gradient (d tilt / d planes: an adjoint
+#: right-hand side and two film-derivative passes, ~0.5 ms of a ~4 ms state on the 2.0 GHz
+#: machines) is computed at every this-many-th state and reused by the states between, and
+#: computed afresh after any state whose pads needed more than one sweep. A gradient 3
+#: states old still predicts the tilts within the Newton tolerance along the benchmark
+#: trajectory (1e-4 s steps: one sweep per pad throughout, forces within 5e-12 of the
+#: fresh predictor's); 8 states old, 0.2 % of the states needed a second sweep.
+TILT_GRADIENT_REUSE = 4
 
 
 def side_grid(spec: ThrustBearingSpec, side: PadSet) -> reynolds.PadGrid:
@@ -84,12 +93,16 @@ class WarmStart:
     ``tilt_gradient`` (n_pads, 6) d tilt / d planes there (:data:`solver.thrust.pad.PLANES`).
     The start at a new state is ``tilt + tilt_gradient @ (planes_new - planes)``. A cold
     :func:`evaluate` returns a zero gradient (the predictor costs one right-hand side per
-    sweep, paid only by calls that were themselves warm-started, i.e. on a trajectory)."""
+    sweep, paid only by calls that were themselves warm-started, i.e. on a trajectory).
+    ``gradient_age``: the states since ``tilt_gradient`` was computed (it is reused for up
+    to :data:`TILT_GRADIENT_REUSE` states; :data:`TILT_GRADIENT_REUSE` or more: compute it
+    at the next state)."""
 
     tilt_rad: np.ndarray
     cavitated: np.ndarray
     planes: np.ndarray
     tilt_gradient: np.ndarray
+    gradient_age: int = 0
 
     def __post_init__(self) -> None:
         for name in ("tilt_rad", "cavitated", "planes", "tilt_gradient"):
@@ -98,9 +111,11 @@ class WarmStart:
             object.__setattr__(self, name, a)
 
     @classmethod
-    def _owned(cls, tilt_rad, cavitated, planes, tilt_gradient) -> WarmStart:
-        """A warm start taking arrays nobody else holds: made read-only, not copied."""
+    def _owned(cls, tilt_rad, cavitated, planes, tilt_gradient, gradient_age=0) -> WarmStart:
+        """A warm start taking arrays nobody else holds (or read-only ones): made
+        read-only, not copied."""
         w = object.__new__(cls)
+        object.__setattr__(w, "gradient_age", int(gradient_age))
         for name, a in zip(
             ("tilt_rad", "cavitated", "planes", "tilt_gradient"),
             (tilt_rad, cavitated, planes, tilt_gradient),
@@ -271,6 +286,7 @@ def evaluate(
             )
         betas = warm.predicted_tilts(planes)
         act = warm.cavitated.copy()
+        fresh = warm.gradient_age + 1 >= TILT_GRADIENT_REUSE
     else:
         betas = [None] * len(grids)
         if beta0 is not None:
@@ -279,7 +295,7 @@ def evaluate(
         act = np.zeros((P, m, q_), bool)
     r = pad._solve_flat(  # the tilt predictor costs a right-hand side: only on trajectories
         grids, counts, planes, speed_rad_s, spec.oil.viscosity_along_arc, betas, np.zeros(P),
-        act, fields=fields, tilt_gradient=warm is not None,
+        act, fields=fields, tilt_gradient=warm is not None and fresh,
     )  # fmt: skip
     tot = np.zeros(3)
     sides = spec.sides
@@ -314,9 +330,16 @@ def evaluate(
     status, message, valid = _status(spec, conv, pad_min, piv)
     if not valid:
         tot[:] = np.nan
-    gradient = r["tilt_gradient"] if warm is not None else np.zeros((P, 6))
-    warm_out = WarmStart._owned(beta.copy(), r["active"], planes, gradient)
     solves = r["solves"]
+    if warm is None:  # cold: no predictor yet; the next (warm) state computes one
+        gradient, age = np.zeros((P, 6)), TILT_GRADIENT_REUSE
+    elif fresh:
+        gradient, age = r["tilt_gradient"], 0
+    else:  # the previous state's gradient, one state older
+        gradient, age = warm.tilt_gradient, warm.gradient_age + 1
+    if solves > P:  # a pad needed a second sweep: a fresh predictor at the next state
+        age = TILT_GRADIENT_REUSE
+    warm_out = WarmStart._owned(beta.copy(), r["active"], planes, gradient, age)
     return BearingResult(
         state=q,
         speed_rad_s=float(speed_rad_s),
