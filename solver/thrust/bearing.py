@@ -53,7 +53,7 @@ CHUNK_STATES = 8  # states assembled together in evaluate_many (vectorization vs
 #: computed afresh after any state whose pads needed more than one sweep. A gradient 3
 #: states old still predicts the tilts within the Newton tolerance along the benchmark
 #: trajectory (1e-4 s steps: one sweep per pad throughout, forces within 5e-12 of the
-#: fresh predictor's); 8 states old, 0.2 % of the states needed a second sweep.
+#: fresh predictor's); reused for 8 states: 29.05 factorizations per state instead of 29.
 TILT_GRADIENT_REUSE = 4
 
 
