@@ -329,6 +329,24 @@ def _mixed_states(model, spec):
     return np.vstack([q[:150], special, q[150:]])
 
 
+@pytest.mark.parametrize("mode", ["state", "off"])
+def test_compiled_slab_order_is_the_stable_argsort_of_the_key(spec, model, mode):
+    """The batches' row order (a compiled counting sort, ``_interp_kernel.slab_order``) is
+    ``np.argsort(key, kind="stable")`` of the documented key, NaN, inf and outside rows
+    included, and a permutation grouping the rows by slab."""
+    m = model.with_damping(mode)
+    q = np.vstack([_mixed_states(m, spec)] * 4)  # repeated keys: stability matters
+    order = m._slab_order(q)
+    np.testing.assert_array_equal(order, m._slab_order_numpy(q))
+    assert sorted(order.tolist()) == list(range(len(q)))
+    g = m.rates.grid if m.rates is not None else m.grid
+    y = q[order, 0]
+    ok = np.isfinite(y)
+    slab = (np.minimum(np.abs(y[ok]), g.y_max_m) * ((g.n_a - 1) / g.y_max_m)).astype(int)
+    slab += g.n_a * (y[ok] >= 0)
+    assert (np.diff(slab) >= 0).all() and len(set(slab)) > 4  # grouped by slab
+
+
 @pytest.mark.parametrize("mode", ["state", "load-path", "off"])
 def test_compiled_kernel_equals_the_numpy_path(spec, model, mode):
     """The compiled evaluation (``_interp_kernel.evaluate_states``: one loop, rows in slab

@@ -42,6 +42,8 @@ axis 2 there and drop out), never as 0/0.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from solver.forces.base import FILM, OK, OUTSIDE
@@ -768,6 +770,43 @@ def evaluate_states(q, order, cells, rdata, dcoef, params, mode, want_jacobian, 
     return flagged
 
 
+@_jit
+def slab_order(q, n_a, n_alpha, y_max):
+    """The rows of ``q`` (N, 6) ordered by y slab of a barrel grid (``n_a`` nodes along
+    |y| ≤ ``y_max`` per sign of y) and then by α cell (``n_alpha``), stable: a counting sort
+    of the key ``(slab + n_a [y ≥ 0]) (n_alpha + 1) + α cell`` (``np.argsort(key,
+    kind="stable")`` of the same key, NaN rows included: a test)."""
+    n = q.shape[0]
+    n_keys = 2 * n_a * (n_alpha + 1)
+    key = np.empty(n, np.intp)
+    fa = (n_a - 1) / y_max
+    fal = n_alpha / (2.0 * np.pi)
+    for i in range(n):
+        y = q[i, 0]
+        a = abs(y)
+        if not a <= y_max:  # beyond, inf and NaN: y_max (np.fmin)
+            a = y_max
+        k = int(a * fa)
+        if y >= 0.0:
+            k += n_a
+        al = math.atan2(q[i, 2], q[i, 1]) * fal + 0.5 * n_alpha
+        if not al >= 0.0:  # and NaN: 0 (np.fmax)
+            al = 0.0
+        if al > n_alpha:
+            al = float(n_alpha)
+        key[i] = k * (n_alpha + 1) + int(al)
+    start = np.zeros(n_keys + 1, np.intp)
+    for i in range(n):
+        start[key[i] + 1] += 1
+    for k in range(n_keys):
+        start[k + 1] += start[k]
+    out = np.empty(n, np.intp)
+    for i in range(n):
+        out[start[key[i]]] = i
+        start[key[i]] += 1
+    return out
+
+
 def warm() -> None:
     """Compile :func:`evaluate_states` (or load it from numba's cache) for the one signature
     the interpolator calls it with, on zero states."""
@@ -775,3 +814,4 @@ def warm() -> None:
                     np.zeros((1, 2, 8, 13), np.float32), np.zeros((1, 4, 9)), np.zeros(N_PARAMS),
                     MODE_OFF, False, np.empty((0, 3)), np.empty((0, 3, 6)), np.empty(0),
                     np.empty(0, np.int8))  # fmt: skip
+    slab_order(np.zeros((0, 6)), 2, 2, 1.0)

@@ -555,6 +555,11 @@ class InterpolatorForceModel:
         without rate tables), stable: the kernel's order (:func:`~solver.forces._interp_kernel.
         evaluate_states`; the same numbers in any order, less memory traffic)."""
         g = self.rates.grid if self.rates is not None else self.grid
+        return kernel.slab_order(q, g.n_a, g.n_alpha, g.y_max_m)
+
+    def _slab_order_numpy(self, q) -> np.ndarray:
+        """:meth:`_slab_order` in numpy (``np.argsort`` of the key; a test)."""
+        g = self.rates.grid if self.rates is not None else self.grid
         y = q[:, 0]
         a = np.fmin(np.abs(y), g.y_max_m)  # NaN and inf rows: any slab (flagged)
         key = (a * ((g.n_a - 1) / g.y_max_m)).astype(np.intp)
