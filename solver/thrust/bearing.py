@@ -30,10 +30,11 @@ it follows (``docs/thrust_bearing.md``).
 from __future__ import annotations
 
 import atexit
+import dataclasses
 import threading
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -161,6 +162,23 @@ class BearingResult:
         return float(max(f.pressure_pa.max() for f in self.fields))
 
 
+_RESULT_FIELDS = frozenset(f.name for f in dataclasses.fields(BearingResult))
+_RESULT_DEFAULTS = {
+    f.name: f.default for f in dataclasses.fields(BearingResult) if f.default is not MISSING
+}
+
+
+def _new_result(**values) -> BearingResult:
+    """``BearingResult(**values)`` without the frozen dataclass's ``__init__`` (one
+    ``object.__setattr__`` per field, ~20 µs per warm evaluation with the caches cold after
+    the kernel): the same object, every field given or defaulted."""
+    if values.keys() | _RESULT_DEFAULTS.keys() != _RESULT_FIELDS:
+        return BearingResult(**values)  # the dataclass's own error for a wrong field
+    r = object.__new__(BearingResult)
+    r.__dict__.update(_RESULT_DEFAULTS, **values)
+    return r
+
+
 def _planes(spec, states):
     """Film planes of every pad of both sides: list per side of 6 arrays (N*n,), and the
     (N, n) shapes."""
@@ -187,7 +205,12 @@ def _side_loads(side, sol, shape):
     )
 
 
+_F8 = np.dtype(float)
+
+
 def _as_state(state) -> np.ndarray:
+    if type(state) is np.ndarray and state.shape == (6,) and state.dtype is _F8:
+        return state.copy()  # a trajectory's row (the same values)
     q = np.zeros(6)
     s = np.asarray(state, dtype=float).ravel()
     q[: s.size] = s
@@ -210,16 +233,44 @@ def _layout(spec: ThrustBearingSpec) -> dict:
     )
     for v in out.values():
         v.setflags(write=False)
-    out["grids"] = tuple(side_grid(spec, sd) for sd in sides)
-    out["counts"] = tuple(sd.n_pads for sd in sides)
+    out["grids"] = grids = tuple(side_grid(spec, sd) for sd in sides)
+    out["counts"] = counts = tuple(sd.n_pads for sd in sides)
     out["pad_side"] = tuple(sd.side for sd in sides for _ in range(sd.n_pads))
+    out["half_clearance"] = 0.5 * spec.clearance_m
+    out["shape"] = (spec.n_pads, *grids[0].shape)
+    out["mu"] = mu = spec.oil.viscosity_along_arc
+    out["prepared"] = (pad._geometry(grids, mu), pad._pack(grids, counts))
+    out["collar"] = pad.collar_inputs(
+        [sd.sign for sd in sides], [t[0] for t in trig], [t[1] for t in trig], counts
+    )
     return out
 
 
-def _state_planes(spec, lay, q) -> np.ndarray:
+_LAYOUTS: dict[int, tuple] = {}  # id(spec) -> (spec, _layout(spec))
+
+
+def _layout_of(spec: ThrustBearingSpec) -> dict:
+    """:func:`_layout` looked up by the spec's identity (hashing the spec for the
+    ``lru_cache`` cost ~20 µs per warm evaluation with the caches cold after the kernel)."""
+    hit = _LAYOUTS.get(id(spec))
+    if hit is not None and hit[0] is spec:
+        return hit[1]
+    lay = _layout(spec)
+    if len(_LAYOUTS) >= 16:
+        _LAYOUTS.clear()
+    _LAYOUTS[id(spec)] = (spec, lay)  # holds the spec: its id is not reused meanwhile
+    return lay
+
+
+def _state_planes(spec, lay, q, compiled=False) -> np.ndarray:
     """(n_pads, 6) film planes at one state, direct then reverse: the operations of
-    :func:`solver.thrust.film.pad_planes` with the side sign per pad (same values)."""
+    :func:`solver.thrust.film.pad_planes` with the side sign per pad (same values); on the
+    compiled path in one loop (:func:`solver.thrust.pad._state_planes_kernel`)."""
     s, c, sn = lay["sign"], lay["cos"], lay["sin"]
+    if compiled:
+        out = np.empty((s.size, 6))
+        pad._state_planes_kernel(q, lay["half_clearance"], s, c, sn, out)
+        return out
     y, th, ps, yd, thd, psd = q.tolist()
     out = np.empty((s.size, 6))
     out[:, 0] = 0.5 * spec.clearance_m + s * y + 0.0 * c
@@ -231,7 +282,6 @@ def _state_planes(spec, lay, q) -> np.ndarray:
     return out
 
 
-@single_threaded
 def evaluate(
     spec: ThrustBearingSpec,
     state,
@@ -255,13 +305,14 @@ def evaluate(
         predicted to first order and the previous cavitated sets (not with ``beta0``).
 
     All pads go to :func:`solver.thrust.pad._solve_flat` as one set of arrays (no per-side
-    split and re-concatenation; issue 10)."""
+    split and re-concatenation; issue 10). No BLAS pinning here: the compiled kernels use
+    none, the numpy path pins its LAPACK calls (:func:`solver.thrust.pad._solve_flat`)."""
     q = _as_state(state)
-    lay = _layout(spec)
+    lay = _layout_of(spec)
     grids, counts = lay["grids"], lay["counts"]
-    P = spec.n_pads
-    m, q_ = grids[0].shape
-    planes = _state_planes(spec, lay, q)
+    P, m, q_ = lay["shape"]
+    compiled = _jit.use_compiled(P)
+    planes = _state_planes(spec, lay, q, compiled)
     if warm is not None:
         if beta0 is not None:
             raise ValueError("give either beta0 or warm, not both")
@@ -278,18 +329,26 @@ def evaluate(
             betas = [b[: counts[0]], b[counts[0] :]]
         act = np.zeros((P, m, q_), bool)
     r = pad._solve_flat(  # the tilt predictor costs a right-hand side: only on trajectories
-        grids, counts, planes, speed_rad_s, spec.oil.viscosity_along_arc, betas, np.zeros(P),
+        grids, counts, planes, speed_rad_s, lay["mu"], betas, np.zeros(P),
         act, fields=fields, tilt_gradient=warm is not None,
+        collar=lay["collar"], prepared=lay["prepared"], compiled=compiled,
     )  # fmt: skip
-    tot = np.zeros(3)
+    col = r["collar"]  # compiled: the collar loads, minimum film and flags in one loop
     sides = spec.sides
     slices = r["pack"]["sides"]
     side_fields, mins, pad_min = [], [], r["min_film_m"]
-    w, s_xi, s_eta, c, sn = r["load_n"], r["s_xi"], r["s_eta"], lay["cos"], lay["sin"]
+    if col is None:
+        tot = np.zeros(3)
+        w, s_xi, s_eta, c, sn = r["load_n"], r["s_xi"], r["s_eta"], lay["cos"], lay["sin"]
+        for side, sl in zip(sides, slices, strict=True):
+            tot += film.loads_from_trig(
+                float(side.sign), c[sl], sn[sl], w[sl], s_xi[sl], s_eta[sl]
+            )  # fmt: skip
+        tot = tot.tolist()
+    else:
+        fy, mx, mz, hmin, all_conv, piv_ok, _ = col.tolist()
+        tot = [fy, mx, mz]
     for side, grid, sl in zip(sides, grids, slices, strict=True):
-        tot += film.loads_from_trig(
-            float(side.sign), c[sl], sn[sl], w[sl], s_xi[sl], s_eta[sl]
-        )  # fmt: skip
         if fields:
             h_min, pressure, film_nodes, cav = pad.node_fields(
                 grid, planes[sl], r["tilted"][sl], r["pressure"][sl], r["active"][sl]
@@ -311,22 +370,26 @@ def evaluate(
     if fields:  # the minimum film over the node films
         pad_min = np.concatenate(mins)
     conv, piv, beta = r["converged"], r["pivot_film_m"], r["beta"]
-    status, message, valid = _status(spec, conv, pad_min, piv)
+    if col is None or fields:
+        hmin = float(pad_min.min())
+        status, message, valid = _status(spec, conv, pad_min, piv)
+    else:
+        status, message, valid = _status_of(spec, piv_ok == 1.0, all_conv == 1.0, hmin, conv)
     if not valid:
-        tot[:] = np.nan
+        tot = [np.nan] * 3
     gradient = r["tilt_gradient"] if warm is not None else np.zeros((P, 6))
     warm_out = WarmStart._owned(beta.copy(), r["active"], planes, gradient)
     solves = r["solves"]
-    return BearingResult(
+    return _new_result(
         state=q,
         speed_rad_s=float(speed_rad_s),
-        fy_n=float(tot[0]),
-        mx_nm=float(tot[1]),
-        mz_nm=float(tot[2]),
+        fy_n=tot[0],
+        mx_nm=tot[1],
+        mz_nm=tot[2],
         failed=status is not Status.OK,
         status=status,
         message=message,
-        min_film_m=float(pad_min.min()),
+        min_film_m=hmin,
         pad_side=lay["pad_side"],
         pad_index=lay["pad_index"].copy(),
         tilt_rad=beta,
@@ -348,8 +411,14 @@ def _status(spec, conv, pad_min, piv) -> tuple[Status, str, bool]:
     forces are only valid when every pad converged."""
     if not (piv > 0).all():
         return Status.OUTSIDE_DOMAIN, "the collar reaches a pad's pivot line (no film)", False
-    valid = bool(conv.all())
-    hmin = float(pad_min.min())
+    return _status_of(spec, True, bool(conv.all()), float(pad_min.min()), conv)
+
+
+def _status_of(spec, piv_ok: bool, valid: bool, hmin: float, conv) -> tuple[Status, str, bool]:
+    """:func:`_status` from its reductions: every pivot film > 0, every pad converged
+    (``conv`` only read for the message), the minimum film."""
+    if not piv_ok:
+        return Status.OUTSIDE_DOMAIN, "the collar reaches a pad's pivot line (no film)", False
     if hmin <= spec.failure_film_m:
         msg = (
             f"minimum film {hmin * 1e6:.2f} µm <= failure threshold "

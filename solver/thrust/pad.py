@@ -52,6 +52,7 @@ from functools import lru_cache
 import numpy as np
 
 from solver import _jit
+from solver._blas import single_thread_blas
 from solver.status import SolverError, Status
 from solver.thrust import _pad_numpy
 from solver.thrust import reynolds as rey
@@ -682,6 +683,108 @@ def _arc_min_kernel(planes, beta, xi_a, eta_a, tilted, h_min):
         h_min[u] = v
 
 
+@rey.jit
+def _pairwise_sum(a, lo, n):
+    """numpy's pairwise summation of ``a[lo:lo+n]`` (``pairwise_sum`` of its add loops:
+    blocks of 128 split in two, 8 accumulators per block), the same bits."""
+    if n < 8:
+        res = -0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    if n <= 128:
+        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+        i = 8
+        while i < n - n % 8:
+            k = lo + i
+            r0 += a[k]
+            r1 += a[k + 1]
+            r2 += a[k + 2]
+            r3 += a[k + 3]
+            r4 += a[k + 4]
+            r5 += a[k + 5]
+            r6 += a[k + 6]
+            r7 += a[k + 7]
+            i += 8
+        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            res += a[lo + i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise_sum(a, lo, n2) + _pairwise_sum(a, lo + n2, n - n2)
+
+
+@rey.jit
+def _state_planes_kernel(q, half_cl, sign, cos, sin, out):
+    """(P, 6) film planes of pads of side signs ``sign`` and pivot trig ``cos``, ``sin`` at
+    the collar state ``q`` (6,): :func:`solver.thrust.film.pad_planes`' operations in its
+    order (the same bits), ``half_cl`` = 0.5 clearance."""
+    y, th, ps, yd, thd, psd = q[0], q[1], q[2], q[3], q[4], q[5]
+    for u in range(sign.size):
+        s, c, sn = sign[u], cos[u], sin[u]
+        out[u, 0] = half_cl + s * y + 0.0 * c
+        out[u, 1] = s * (ps * c - th * sn)
+        out[u, 2] = s * (-ps * sn - th * c)
+        out[u, 3] = s * yd + 0.0 * c
+        out[u, 4] = s * (psd * c - thd * sn)
+        out[u, 5] = s * (-psd * sn - thd * c)
+
+
+@rey.jit
+def _collar_kernel(planes, beta, xi_a, eta_a, sign, cos, sin, ends, load, s_xi, s_eta, conv,
+                   ok, h_piv, iters, tilted, h_min, out):  # fmt: skip
+    """After the Newton kernel, in one compiled loop: :func:`_arc_min_kernel`'s ``tilted``
+    and arc minimum film, ``conv &= ok`` in place, and into ``out`` (7,) the collar loads
+    ``(F_y, M_x, M_z)`` summed as :func:`solver.thrust.film.loads_from_trig` per side
+    (pads ``ends[k-1]:ends[k]``, side sign ``sign``) added into zeros side after side (numpy's
+    pairwise sums: the same bits), the minimum of ``h_min`` (as numpy's min), whether every
+    pad converged and every pivot film is > 0 (1.0 / 0.0) and the sum of ``iters``. Issue
+    10: ~30 small numpy calls per bearing evaluation, with the caches cold after the
+    Newton kernel."""
+    _arc_min_kernel(planes, beta, xi_a, eta_a, tilted, h_min)
+    P = beta.size
+    all_conv, piv_ok, hmin, nit = True, True, np.inf, 0
+    px, pz = np.empty(P), np.empty(P)
+    for u in range(P):
+        c = conv[u] and ok[u]
+        conv[u] = c
+        all_conv = all_conv and c
+        if not h_piv[u] > 0.0:
+            piv_ok = False
+        v = h_min[u]
+        if v < hmin or v != v:
+            hmin = v if hmin == hmin else hmin
+        nit += iters[u]
+        px[u] = s_xi[u] * cos[u] - s_eta[u] * sin[u]  # integral p x dA
+        pz[u] = s_xi[u] * sin[u] + s_eta[u] * cos[u]  # integral p z dA
+    fy, mx, mz, lo = 0.0, 0.0, 0.0, 0
+    for k in range(ends.size):
+        n, s = ends[k] - lo, sign[lo]
+        fy += s * (0.0 + _pairwise_sum(load, lo, n))
+        mx += -s * (0.0 + _pairwise_sum(pz, lo, n))
+        mz += s * (0.0 + _pairwise_sum(px, lo, n))
+        lo = ends[k]
+    out[0], out[1], out[2], out[3] = fy, mx, mz, hmin
+    out[4], out[5], out[6] = 1.0 if all_conv else 0.0, 1.0 if piv_ok else 0.0, nit
+
+
+def collar_inputs(signs, cos, sin, counts) -> tuple[np.ndarray, ...]:
+    """``(sign, cos, sin, ends)`` of :func:`_collar_kernel` (read-only; pads of
+    ``counts`` per side, one array per side of each of ``signs``, ``cos``, ``sin``)."""
+    out = (
+        np.concatenate([np.full(n, float(s)) for s, n in zip(signs, counts, strict=True)]),
+        np.concatenate(cos).astype(float),
+        np.concatenate(sin).astype(float),
+        np.cumsum(np.asarray(counts, dtype=np.int64)),
+    )
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 _OUT = threading.local()
 
 
@@ -695,7 +798,8 @@ def _pressure_out(P: int, m: int, q: int) -> np.ndarray:
 
 
 def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
-                equilibrate=True, fields=False, tilt_gradient=False):  # fmt: skip
+                equilibrate=True, fields=False, tilt_gradient=False, collar=None,
+                prepared=None, compiled=None):  # fmt: skip
     """Core of :func:`solve_pad_sets` on the pads of all shapes as one set of arrays:
     ``planes`` (P, 6) C-contiguous, ``betas`` one (P,) array or a sequence per shape
     (entries may be None: similarity start), ``bdot`` (P,), ``act`` (P, m, q) bool start
@@ -704,22 +808,31 @@ def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
     ``converged``, ``iterations``, ``tilt_gradient``), ``active`` (= ``act``), ``tilted``,
     ``pressure`` (the interior pressure, a reused buffer unless ``fields``), ``min_film_m``
     (None with ``fields``: per shape from the node films), ``solves`` (factorizations)
-    and the ``pack``."""
-    geo = _geometry(grids, mu_of_frac)
+    and the ``pack``.
+
+    ``collar``: optional :func:`collar_inputs` of the pads; on the compiled path the result
+    then has ``collar``, :func:`_collar_kernel`'s ``out`` (collar loads, minimum film and
+    flags), else None. ``prepared``: optional ``(_geometry(grids, mu_of_frac),
+    _pack(grids, counts))`` held by the caller (saves their cache look-ups); ``compiled``:
+    the caller's :func:`solver._jit.use_compiled` decision (default: asked here)."""
+    if prepared is None:
+        geo, pk = _geometry(grids, mu_of_frac), _pack(grids, counts)
+    else:
+        geo, pk = prepared
     m, q = grids[0].shape
-    pk = _pack(grids, counts)
     shape_of = pk["shape_of"]
     Pt = planes.shape[0]
-    compiled = _jit.use_compiled(Pt)
+    if compiled is None:
+        compiled = _jit.use_compiled(Pt)
     given = isinstance(betas, np.ndarray)
     if given:
         beta = betas if equilibrate else betas.copy()  # the kernel writes the tilts
     if compiled:  # bounds, scale and the start tilts' clipping in one compiled loop
-        box = (planes, *pk["box"])
-        lo, hi, h_piv, scale = np.empty((4, Pt))
+        box = pk["box"]
+        lo, hi, h_piv, scale, tilted, h_min = np.empty((6, Pt))  # after the kernel: _arc_min
         ok = np.empty(Pt, bool)
         if not given:  # the similarity start needs the pivot films first
-            _box_kernel(*box, h_piv, False, equilibrate, lo, hi, h_piv, ok, scale)
+            _box_kernel(planes, *box, h_piv, False, equilibrate, lo, hi, h_piv, ok, scale)
     else:
         lo, hi, h_piv, ok = _bounds(pk, planes[:, 0], planes[:, 1], planes[:, 2])
     if not given:
@@ -729,7 +842,7 @@ def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
             beta.append(np.asarray(b, dtype=float).reshape(P))
         beta = np.concatenate(beta)
     if compiled:
-        _box_kernel(*box, beta, True, equilibrate, lo, hi, h_piv, ok, scale)
+        _box_kernel(planes, *box, beta, True, equilibrate, lo, hi, h_piv, ok, scale)
     else:
         scale = np.abs(h_piv) / pk["r_arc"]
         if equilibrate:
@@ -744,24 +857,37 @@ def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
     conv = np.zeros(Pt, bool)
     iters = np.zeros(Pt, np.int64)
     gradient = np.zeros((Pt, 6))
-    kernel = _newton_kernel if compiled else _pad_numpy.newton
-    solves, spd = kernel(
+    args = (
         geo, shape_of, planes, bdot, float(omega), bool(equilibrate), beta, lo, hi, scale, ok,
         act, p_out, load, s_xi, s_eta, dmdb, conv, iters, gradient,
         bool(tilt_gradient and equilibrate), NEWTON_MAX_ITER, BETA_TOL, FREEZE_TOL,
         UNLOADED_LOAD, rey.LCP_TOL, _workspace(m, q),
     )  # fmt: skip
+    if compiled:  # no BLAS in the compiled kernels: nothing to pin
+        solves, spd = _newton_kernel(*args)
+    else:  # LAPACK's band Cholesky (SPEC §3: one BLAS thread)
+        with single_thread_blas():
+            solves, spd = _pad_numpy.newton(*args)
     if not spd:
         raise np.linalg.LinAlgError("pad matrix not positive definite")
     solves = int(solves)
-    assert solves == iters.sum()
-    h_min = None
+    col = None
     if compiled:  # the same operations in one loop
-        tilted, h_min = np.empty((2, Pt))
-        _arc_min_kernel(planes, beta, pk["xi_a"], pk["eta_a"], tilted, h_min)
+        if collar is None:
+            _arc_min_kernel(planes, beta, pk["xi_a"], pk["eta_a"], tilted, h_min)
+            assert solves == iters.sum()
+            conv &= ok
+        else:  # and the collar loads, conv &= ok and the status flags
+            col = np.empty(7)
+            _collar_kernel(planes, beta, pk["xi_a"], pk["eta_a"], *collar, load, s_xi, s_eta,
+                           conv, ok, h_piv, iters, tilted, h_min, col)  # fmt: skip
+            assert solves == col[6]
         if fields:
             h_min = None
     else:
+        assert solves == iters.sum()
+        conv &= ok
+        h_min = None
         tilted = planes[:, 2] + beta
         if not fields:  # minimum film on the arc nodes, all shapes at once
             e = (slice(None), None)
@@ -770,8 +896,8 @@ def _solve_flat(grids, counts, planes, omega, mu_of_frac, betas, bdot, act, *,
             )
     return dict(
         beta=beta, load_n=load, s_xi=s_xi, s_eta=s_eta, dm_dbeta=dmdb, pivot_film_m=h_piv,
-        converged=conv & ok, iterations=iters, active=act, tilt_gradient=gradient,
-        tilted=tilted, pressure=p_out, min_film_m=h_min, pack=pk, solves=solves,
+        converged=conv, iterations=iters, active=act, tilt_gradient=gradient,
+        tilted=tilted, pressure=p_out, min_film_m=h_min, pack=pk, solves=solves, collar=col,
     )  # fmt: skip
 
 
@@ -968,6 +1094,14 @@ def warm_kernels() -> dict[str, float]:
     film_sensitivities(grids, planes, 100.0, mu, [s.beta for s in sols],
                        [s.active for s in sols])  # fmt: skip
     times["film sensitivities"] = time.perf_counter() - t0
+    t0 = time.perf_counter()  # a bearing state's film planes and collar loads (bearing.py)
+    col = collar_inputs((1, -1), ([1.0, 0.0], [0.0, 1.0]), ([0.0, 1.0], [1.0, 0.0]), (2, 2))
+    flat = np.empty((4, 6))
+    _state_planes_kernel(np.array([1e-6, 1e-6, 0.0, 0.0, 0.0, 0.0]), 1e-4, *col[:3], flat)
+    _solve_flat(grids, (2, 2), flat, 100.0, mu, np.concatenate([s.beta for s in sols]),
+                np.zeros(4), np.concatenate([s.active for s in sols]), tilt_gradient=True,
+                collar=col)  # fmt: skip
+    times["bearing planes and collar loads"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     g = grids[0]
     h = rey.plane(np.full(2, 1e-4), z, np.full(2, 1e-4), g.xi_rf, g.eta_rf)
