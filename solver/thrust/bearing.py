@@ -31,11 +31,10 @@ it follows (``docs/thrust_bearing.md``).
 from __future__ import annotations
 
 import atexit
-import dataclasses
 import threading
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import MISSING, dataclass
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -175,23 +174,6 @@ class BearingResult:
         if self.fields is None:
             raise ValueError("evaluate(..., fields=True) keeps the pressure fields")
         return float(max(f.pressure_pa.max() for f in self.fields))
-
-
-_RESULT_FIELDS = frozenset(f.name for f in dataclasses.fields(BearingResult))
-_RESULT_DEFAULTS = {
-    f.name: f.default for f in dataclasses.fields(BearingResult) if f.default is not MISSING
-}
-
-
-def _new_result(**values) -> BearingResult:
-    """``BearingResult(**values)`` without the frozen dataclass's ``__init__`` (one
-    ``object.__setattr__`` per field, ~20 µs per warm evaluation with the caches cold after
-    the kernel): the same object, every field given or defaulted."""
-    if values.keys() | _RESULT_DEFAULTS.keys() != _RESULT_FIELDS:
-        return BearingResult(**values)  # the dataclass's own error for a wrong field
-    r = object.__new__(BearingResult)
-    r.__dict__.update(_RESULT_DEFAULTS, **values)
-    return r
 
 
 def _planes(spec, states):
@@ -403,7 +385,7 @@ def evaluate(
     if solves > P:  # a pad needed a second sweep: a fresh predictor at the next state
         age = TILT_GRADIENT_REUSE
     warm_out = WarmStart._owned(beta.copy(), r["active"], planes, gradient, age)
-    return _new_result(
+    return BearingResult(
         state=q,
         speed_rad_s=float(speed_rad_s),
         fy_n=tot[0],

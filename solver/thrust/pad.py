@@ -684,40 +684,6 @@ def _arc_min_kernel(planes, beta, xi_a, eta_a, tilted, h_min):
 
 
 @rey.jit
-def _pairwise_sum(a, lo, n):
-    """numpy's pairwise summation of ``a[lo:lo+n]`` (``pairwise_sum`` of its add loops:
-    blocks of 128 split in two, 8 accumulators per block), the same bits."""
-    if n < 8:
-        res = -0.0
-        for i in range(n):
-            res += a[lo + i]
-        return res
-    if n <= 128:
-        r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-        r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-        i = 8
-        while i < n - n % 8:
-            k = lo + i
-            r0 += a[k]
-            r1 += a[k + 1]
-            r2 += a[k + 2]
-            r3 += a[k + 3]
-            r4 += a[k + 4]
-            r5 += a[k + 5]
-            r6 += a[k + 6]
-            r7 += a[k + 7]
-            i += 8
-        res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            res += a[lo + i]
-            i += 1
-        return res
-    n2 = n // 2
-    n2 -= n2 % 8
-    return _pairwise_sum(a, lo, n2) + _pairwise_sum(a, lo + n2, n - n2)
-
-
-@rey.jit
 def _state_planes_kernel(q, half_cl, sign, cos, sin, out):
     """(P, 6) film planes of pads of side signs ``sign`` and pivot trig ``cos``, ``sin`` at
     the collar state ``q`` (6,): :func:`solver.thrust.film.pad_planes`' operations in its
@@ -739,8 +705,8 @@ def _collar_kernel(planes, beta, xi_a, eta_a, sign, cos, sin, ends, load, s_xi, 
     """After the Newton kernel, in one compiled loop: :func:`_arc_min_kernel`'s ``tilted``
     and arc minimum film, ``conv &= ok`` in place, and into ``out`` (7,) the collar loads
     ``(F_y, M_x, M_z)`` summed as :func:`solver.thrust.film.loads_from_trig` per side
-    (pads ``ends[k-1]:ends[k]``, side sign ``sign``) added into zeros side after side (numpy's
-    pairwise sums: the same bits), the minimum of ``h_min`` (as numpy's min), whether every
+    (pads ``ends[k-1]:ends[k]``, side sign ``sign``; sums in pad order, within ~1e-16 of
+    numpy's pairwise sums), the minimum of ``h_min`` (as numpy's min), whether every
     pad converged and every pivot film is > 0 (1.0 / 0.0) and the sum of ``iters``. Issue
     10: ~30 small numpy calls per bearing evaluation, with the caches cold after the
     Newton kernel."""
@@ -762,10 +728,14 @@ def _collar_kernel(planes, beta, xi_a, eta_a, sign, cos, sin, ends, load, s_xi, 
         pz[u] = s_xi[u] * sin[u] + s_eta[u] * cos[u]  # integral p z dA
     fy, mx, mz, lo = 0.0, 0.0, 0.0, 0
     for k in range(ends.size):
-        n, s = ends[k] - lo, sign[lo]
-        fy += s * (0.0 + _pairwise_sum(load, lo, n))
-        mx += -s * (0.0 + _pairwise_sum(pz, lo, n))
-        mz += s * (0.0 + _pairwise_sum(px, lo, n))
+        s, w, sz, sx = sign[lo], 0.0, 0.0, 0.0
+        for u in range(lo, ends[k]):
+            w += load[u]
+            sz += pz[u]
+            sx += px[u]
+        fy += s * w
+        mx += -s * sz
+        mz += s * sx
         lo = ends[k]
     out[0], out[1], out[2], out[3] = fy, mx, mz, hmin
     out[4], out[5], out[6] = 1.0 if all_conv else 0.0, 1.0 if piv_ok else 0.0, nit
