@@ -835,8 +835,7 @@ class AnnForceModel:
                 codes, msgs = codes.copy(), list(msgs)
                 for i in np.flatnonzero(fail):
                     codes[i] = FILM
-                    msgs[i] = (f"learnt minimum film {h[i] * 1e6:.2f} µm <= "
-                               f"{self.failure_film_m * 1e6:.2f} µm (film failure)")  # fmt: skip
+                    msgs[i] = self._film_message(h[i])
                 msgs = tuple(msgs)
         if codes.any():
             bad = codes != OK
@@ -908,9 +907,13 @@ class AnnForceModel:
             for i, m in zip(out, text, strict=True):  # "" only on a bound, to rounding
                 msgs[i] = m or "outside the domain: on a bound of the barrel (to rounding)"
         for i in np.flatnonzero(codes == FILM):
-            msgs[i] = (f"learnt minimum film {h[i] * 1e6:.2f} µm <= "
-                       f"{self.failure_film_m * 1e6:.2f} µm (film failure)")  # fmt: skip
+            msgs[i] = self._film_message(h[i])
         return tuple(msgs)
+
+    def _film_message(self, h: float) -> str:
+        """The message of a learnt film failure (both evaluation paths)."""
+        return (f"learnt minimum film {h * 1e6:.2f} µm <= "
+                f"{self.failure_film_m * 1e6:.2f} µm (film failure)")  # fmt: skip
 
     def learnt(self, x: np.ndarray) -> np.ndarray:
         """The learnt outputs ``g`` (N, 4) of inputs x (N, d): the line net, plus the
