@@ -40,6 +40,7 @@ DURATION_S = 0.3
 LOAD_KN = -100.0  # toward the direct pads
 SINE_KN, SINE_HZ = 20.0, 25.0
 ORBITS = ("BRG1", "BRG2", "BRG3", "BRG4", "collar")
+PROGRESS_PAUSE_S = 0.05  # per progress report of the run (every 200 steps: 15 of them)
 
 JS_SCENE_NODES = "() => Object.keys(window.__viserSceneTree?.getState() ?? {})"
 # the points the browser holds for a line-segments node (its props as received)
@@ -73,8 +74,28 @@ def app(tmp_path_factory):
         a.stop()
 
 
-def test_simulation_through_the_page(app, tmp_path):
+def _paced(simulate, pause_s: float = PROGRESS_PAUSE_S):
+    """``simulate`` whose progress reports each wait ``pause_s``: a 0.3 s linear run can
+    finish between two polls of the page (seen once, in a fresh-clone CI run),
+    so the run is held long enough for its progress to be seen; the numbers are the
+    same."""
+
+    def run(*args, progress=None, **kwargs):
+        def paced(t_s):
+            progress(t_s)
+            time.sleep(pause_s)
+
+        return simulate(*args, progress=None if progress is None else paced, **kwargs)
+
+    return run
+
+
+def test_simulation_through_the_page(app, tmp_path, monkeypatch):
     from playwright.sync_api import sync_playwright
+
+    import solver.transient
+
+    monkeypatch.setattr(solver.transient, "simulate", _paced(solver.transient.simulate))
 
     from solver.signals import read_time_history
     from solver.status import Status
